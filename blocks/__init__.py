@@ -1,0 +1,29 @@
+"""Subsystems of the DC-motor-driven single-link arm and its controllers.
+
+Every factory returns a named ``control.NonlinearIOSystem`` whose signals
+connect by name in ``control.interconnect``.  Equation numbers refer to the
+seed paper (Petrov and Darmonski, after Kanellakopoulos, Krstic and
+Kokotovic's interlaced controller-observer design).
+"""
+
+from ._interlaced import (
+                          ESTIMATE_SIGNALS,
+                          FILTER_SIGNALS,
+                          REFERENCE_SIGNALS,
+                          observer_p0,
+)
+from .adaptive_law import adaptive_law
+from .arm import arm
+from .current_controller import pi_current_controller
+from .ideal_current import ideal_current_source
+from .kfilters import kfilters
+from .monitor import lyapunov_monitor
+from .motor import motor
+from .pid import pid_position_controller
+from .reference_model import reference_model
+
+__all__ = ['adaptive_law', 'arm', 'ideal_current_source', 'kfilters',
+           'lyapunov_monitor', 'motor', 'pi_current_controller',
+           'pid_position_controller', 'reference_model',
+           'ESTIMATE_SIGNALS', 'FILTER_SIGNALS', 'REFERENCE_SIGNALS',
+           'observer_p0']

@@ -1,0 +1,115 @@
+"""The interlaced adaptive control law: estimates, correction and command."""
+
+import control as ct
+import numpy as np
+
+from ._interlaced import (
+    ESTIMATE_SIGNALS,
+    FILTER_SIGNALS,
+    REFERENCE_SIGNALS,
+    error_coordinates,
+    observer_p0,
+)
+from .checks import check_sign, gain_matrix, positive_params
+
+__all__ = ['adaptive_law']
+
+
+def _law_terms(x, u, params):
+    """Everything the law computes from its state and inputs.
+
+    Returns the estimate derivatives ``thetahat'`` (3,), ``p_hat'``, the
+    correction ``n`` (2,) and the current command ``uc``.  The printed
+    equations are used with the corrections of the derivation note.
+    """
+    c1, c2, k1, k2 = params['c1'], params['c2'], params['k1'], params['k2']
+    d1, gamma_p, sign_b0 = params['d1'], params['gamma_p'], params['sign_b0']
+    Gamma = gain_matrix(params['Gamma'], check=False)
+
+    a1_hat, a2_hat, b0_hat, p_hat = x
+    y, yr, yr_dot, yr_ddot, xi01, xi02, xi11, xi12, xi21, xi22, v01, v02 = u
+
+    z1, Psi, z2 = error_coordinates(y, yr, yr_dot, xi02, xi12, xi22, v02,
+                                    a1_hat, a2_hat, p_hat, c1)
+    g = p_hat * (c1 - a1_hat)                      # g = -d(alpha1)/dy
+    regressor = np.array([xi12 - y, xi22, v02])    # omega of eq. (9)
+    omega_bar = -g * regressor - np.array([0.0, 0.0, z1])   # after eq. (10)
+    tau1 = np.array([xi12 - y, xi22, 0.0]) * z1    # tuning function
+
+    # Eq. (14): thetahat' = Gamma*(tau1 - omegabar*z2) (eq. (10) printed
+    # without the dot), p_hat' = gamma_p*sign(b0)*z1*Psi, and the
+    # correction n = d1*P0^{-1}*e2*(z1 + p_hat*(c1 - a1_hat)*z2).
+    thetahat_dot = Gamma @ (tau1 - omega_bar * z2)
+    p_hat_dot = gamma_p * sign_b0 * z1 * Psi
+    n = d1 * np.linalg.solve(observer_p0(k1, k2), [0.0, 1.0]) * (z1 + g * z2)
+
+    # beta2, the known terms of z2' (text after eq. (13)).
+    beta2 = (p_hat * (c1 * (xi02 - yr_dot) + k2 * (y - xi01)
+                      - a1_hat * (xi02 + k2 * xi11)
+                      - a2_hat * (k2 * xi21 + np.sin(y)) - yr_ddot)
+             + gamma_p * sign_b0 * Psi**2 * z1 - k2 * v01)
+
+    # Eq. (13), with the bracket multiplying the estimates' derivatives.
+    thetahat = np.array([a1_hat, a2_hat, b0_hat])
+    uc = (-c2 * z2 - beta2 + omega_bar @ thetahat
+          - p_hat * ((xi12 - y) * thetahat_dot[0] + xi22 * thetahat_dot[1]
+                     + n[1]))
+    return thetahat_dot, p_hat_dot, n, uc
+
+
+def _law_update(t, x, u, params):
+    thetahat_dot, p_hat_dot, _, _ = _law_terms(x, u, params)
+    return [*thetahat_dot, p_hat_dot]
+
+
+def _law_output(t, x, u, params):
+    _, _, n, uc = _law_terms(x, u, params)
+    return [uc, n[0], n[1], *x]
+
+
+def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
+                 name='adaptive_law'):
+    """Adaptive law of eqs. (13)-(14): current command from angle and filters.
+
+    Reads only the measured angle ``theta``, the reference model's
+    outputs and the filter states; it never sees the plant's parameters
+    (only ``sign_b0``) nor the arm's speed.  Its states are the estimates
+    of ``theta = [a1, a2, b0]`` and of ``p = 1/b0``; their initial values
+    are the initial estimates.
+
+    Parameters
+    ----------
+    c1, c2 : float
+        Error feedback gains of the two backstepping steps, > 0.
+    k1, k2 : float
+        Observer gains, > 0; must equal the filters' (shared by name).
+    d1 : float
+        Nonlinear damping weight of the observer error, > 0.
+    gamma_p : float
+        Adaptation gain of ``p_hat``, > 0.
+    Gamma : float, array_like of shape (3,) or (3, 3)
+        Adaptation gain of ``[a1_hat, a2_hat, b0_hat]``; scalar or vector
+        forms mean a diagonal.  Symmetric positive definite.
+    sign_b0 : {1, -1}, optional
+        Sign of b0, the only plant fact the controller knows.
+    name : str, optional
+        System name.
+
+    Returns
+    -------
+    NonlinearIOSystem
+        Inputs ``theta, yr, yr_dot, yr_ddot, xi01, ..., v02``; outputs
+        ``i_ref`` [A] (the paper's u_c), ``n1``, ``n2`` (the correction of
+        the filters), ``a1_hat, a2_hat, b0_hat, p_hat``; states the four
+        estimates; parameters ``c1, c2, k1, k2, d1, gamma_p, Gamma,
+        sign_b0``.
+    """
+    params = positive_params(c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
+                             gamma_p=gamma_p)
+    params['Gamma'] = gain_matrix(Gamma)
+    params['sign_b0'] = check_sign('sign_b0', sign_b0)
+    return ct.nlsys(
+        _law_update, _law_output,
+        inputs=['theta', *REFERENCE_SIGNALS, *FILTER_SIGNALS],
+        outputs=['i_ref', 'n1', 'n2', *ESTIMATE_SIGNALS],
+        states=ESTIMATE_SIGNALS, params=params, name=name)

@@ -1,0 +1,51 @@
+"""Mechanical part of the DC-motor-driven single-link arm."""
+
+import control as ct
+import numpy as np
+
+from .checks import check_nonnegative, check_nonzero
+
+__all__ = ['arm']
+
+
+def _arm_update(t, x, u, params):
+    a1, a2, b0 = params['a1'], params['a2'], params['b0']
+    theta, omega = x
+    i = u[0]
+    # Eq. (11): eta1' = eta2, eta2' = b0*i - a1*eta2 - a2*sin(eta1)
+    return [omega, b0 * i - a1 * omega - a2 * np.sin(theta)]
+
+
+def arm(a1, a2, b0, *, name='arm'):
+    """Single-link arm driven by the motor's armature current, eq. (11).
+
+    The link angle ``theta`` (the paper's ``eta1 = y``) and angular speed
+    ``omega`` (``eta2``) obey ``theta'' = b0*i - a1*theta' - a2*sin(theta)``.
+    ``omega`` is an output only so that the motor block can compute its
+    back-emf; controllers must not read it.
+
+    Parameters
+    ----------
+    a1 : float
+        Viscous friction over inertia, B0/Jt [1/s], >= 0.
+    a2 : float
+        Gravity torque over inertia, M*g*l/Jt [1/s^2], >= 0.
+    b0 : float
+        Torque constant over inertia, Kt/Jt [rad/(s^2 A)], nonzero.
+    name : str, optional
+        System name.
+
+    Returns
+    -------
+    NonlinearIOSystem
+        Input ``i`` [A]; outputs and states ``theta`` [rad], ``omega``
+        [rad/s]; parameters ``a1``, ``a2``, ``b0``.
+    """
+    params = {'a1': check_nonnegative('a1', a1),
+              'a2': check_nonnegative('a2', a2),
+              'b0': check_nonzero('b0', b0, ': the current would not move '
+                                  'the arm')}
+    return ct.nlsys(
+        _arm_update, None, inputs=['i'], outputs=['theta', 'omega'],
+        states=['theta', 'omega'], params=params, name=name)
+

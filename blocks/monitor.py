@@ -1,0 +1,95 @@
+"""Teaching monitor: the observer error and the Lyapunov function V2."""
+
+import control as ct
+import numpy as np
+
+from ._interlaced import (
+    ESTIMATE_SIGNALS,
+    FILTER_SIGNALS,
+    error_coordinates,
+    observer_p0,
+)
+from .checks import check_finite, check_nonzero, gain_matrix, positive_params
+
+__all__ = ['lyapunov_monitor']
+
+_MONITOR_INPUTS = ['theta', 'omega', 'yr', 'yr_dot', *FILTER_SIGNALS,
+                   *ESTIMATE_SIGNALS]
+
+
+def _monitor_terms(u, params):
+    """Observer error eps, V2 and its guaranteed decrease rate."""
+    a1, a2, b0 = params['a1'], params['a2'], params['b0']
+    c1, c2, k1, k2 = params['c1'], params['c2'], params['k1'], params['k2']
+    d1, gamma_p = params['d1'], params['gamma_p']
+    Gamma = gain_matrix(params['Gamma'], check=False)
+
+    (theta, omega, yr, yr_dot, xi01, xi02, xi11, xi12, xi21, xi22, v01, v02,
+     a1_hat, a2_hat, b0_hat, p_hat) = u
+
+    # Eq. (12): x1 = eta1, x2 = eta2 + a1*eta1; eq. (2): the observer error.
+    x = np.array([theta, omega + a1 * theta])
+    eps = x - (np.array([xi01, xi02]) + a1 * np.array([xi11, xi12])
+               + a2 * np.array([xi21, xi22]) + b0 * np.array([v01, v02]))
+    z1, _, z2 = error_coordinates(theta, yr, yr_dot, xi02, xi12, xi22, v02,
+                                  a1_hat, a2_hat, p_hat, c1)
+    theta_tilde = np.array([a1 - a1_hat, a2 - a2_hat, b0 - b0_hat])
+    p_tilde = 1 / b0 - p_hat
+
+    # Eq. (5) plus z2^2/2: V2 = V1 + z2^2/2 (text before eq. (10)).
+    V = (z1**2 / 2 + theta_tilde @ np.linalg.solve(Gamma, theta_tilde) / 2
+         + abs(b0) / (2 * gamma_p) * p_tilde**2
+         + eps @ observer_p0(k1, k2) @ eps / (2 * d1) + z2**2 / 2)
+    # After eq. (10): V2' = -c1*z1^2 - c2*z2^2 - eps'eps/d1 (ideal current).
+    rate = c1 * z1**2 + c2 * z2**2 + eps @ eps / d1
+    return eps, z1, z2, V, rate
+
+
+def _monitor_update(t, x, u, params):
+    return [_monitor_terms(u, params)[4]]
+
+
+def _monitor_output(t, x, u, params):
+    eps, z1, z2, V, rate = _monitor_terms(u, params)
+    return [eps[0], eps[1], z1, z2, V, rate, x[0]]
+
+
+def lyapunov_monitor(a1, a2, b0, c1, c2, k1, k2, d1, gamma_p, Gamma, *,
+                     name='monitor'):
+    """Observer error and Lyapunov function of the closed loop (teaching).
+
+    Not part of the controller: it reads the true plant parameters and the
+    arm's speed, which is how ``eps`` (eq. (2)) and ``V2`` (eq. (5) plus
+    ``z2^2/2``) are defined.  Its one state integrates the guaranteed
+    decrease rate, so that with an ideal current loop the identity
+    ``V(t) + dissipated(t) = V(0)`` can be checked to solver accuracy.
+
+    Parameters
+    ----------
+    a1, a2, b0 : float
+        True plant parameters; share their names with the arm block so that
+        a parameter override reaches both.
+    c1, c2, k1, k2, d1, gamma_p, Gamma : float or array_like
+        The adaptive law's gains (shared by name with the law).
+    name : str, optional
+        System name.
+
+    Returns
+    -------
+    NonlinearIOSystem
+        Inputs ``theta, omega, yr, yr_dot``, the filter states and the
+        estimates; outputs ``eps1, eps2`` (observer error), ``z1, z2``
+        (error coordinates), ``V`` (V2), ``dissipation_rate``
+        (``c1*z1^2 + c2*z2^2 + |eps|^2/d1``) and ``dissipated`` (its
+        integral, the state).
+    """
+    params = {'a1': check_finite('a1', a1), 'a2': check_finite('a2', a2),
+              'b0': check_nonzero('b0', b0),
+              **positive_params(c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
+                                gamma_p=gamma_p)}
+    params['Gamma'] = gain_matrix(Gamma)
+    return ct.nlsys(
+        _monitor_update, _monitor_output, inputs=_MONITOR_INPUTS,
+        outputs=['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
+                 'dissipated'],
+        states=['dissipated'], params=params, name=name)

@@ -1,0 +1,51 @@
+"""Second-order reference model that turns a set-point into a trajectory."""
+
+import control as ct
+
+from .checks import positive_params
+
+__all__ = ['reference_model']
+
+
+def _reference_update(t, x, u, params):
+    lam1, lam2 = params['lam1'], params['lam2']
+    x1d, x2d = x
+    # Eq. (16): x1d' = x2d, x2d' = -lam2*x2d - lam1*x1d + lam1*v
+    return [x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]]
+
+
+def _reference_output(t, x, u, params):
+    lam1, lam2 = params['lam1'], params['lam2']
+    x1d, x2d = x
+    # Text after eq. (16): yr = x1d, yr' = x2d, yr'' = x2d'
+    return [x1d, x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]]
+
+
+def reference_model(lam1, lam2, *, name='reference'):
+    """Reference model of eq. (16), ``yr'' + lam2*yr' + lam1*yr = lam1*v``.
+
+    It gives the smooth trajectory ``yr`` and its first two derivatives
+    that the adaptive law needs; ``yr_ddot`` depends on ``v`` directly.
+    ``lam2 = 2*sqrt(lam1)`` is critically damped (no overshoot).
+
+    Parameters
+    ----------
+    lam1 : float
+        Squared natural frequency [1/s^2], > 0.
+    lam2 : float
+        Damping coefficient, 2*zeta*wn [1/s], > 0.
+    name : str, optional
+        System name.
+
+    Returns
+    -------
+    NonlinearIOSystem
+        Input ``v`` [rad] (desired angle); outputs ``yr`` [rad], ``yr_dot``
+        [rad/s], ``yr_ddot`` [rad/s^2]; states ``x1d``, ``x2d``;
+        parameters ``lam1``, ``lam2``.
+    """
+    params = positive_params(lam1=lam1, lam2=lam2)
+    return ct.nlsys(
+        _reference_update, _reference_output, inputs=['v'],
+        outputs=['yr', 'yr_dot', 'yr_ddot'], states=['x1d', 'x2d'],
+        params=params, name=name)

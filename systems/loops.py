@@ -1,0 +1,183 @@
+"""Closed loops: any current-command controller around the same plant.
+
+The plant is the arm of eq. (11) driven through the motor and the PI
+current loop of eq. (17), or, with ``ideal_current=True``, driven by the
+current command itself (the design's assumption).  A controller is one or
+more blocks that read some of ``v, yr, yr_dot, yr_ddot, theta, i`` and
+output ``i_ref``; `closed_loop` wires everything by signal name.
+"""
+
+import control as ct
+
+import blocks
+
+from .errors import UnknownNameError
+from .parameters import NOMINAL_GAINS, NOMINAL_PLANT, pid_gains
+
+__all__ = ['closed_loop', 'adaptive_loop', 'pid_loop', 'MEASURED_SIGNALS']
+
+#: Signals a controller may read: the set-point, the reference model's
+#: outputs and the two measurements (angle and armature current).
+MEASURED_SIGNALS = ('v', 'yr', 'yr_dot', 'yr_ddot', 'theta', 'i')
+
+_PLANT_KEYS = ('a1', 'a2', 'b0', 'a3', 'a4', 'a5')
+_LOOP_OUTPUTS = ['theta', 'omega', 'yr', 'yr_dot', 'yr_ddot', 'i_ref', 'i',
+                 'u']
+
+
+def _merged(what, overrides, defaults):
+    """`defaults` updated with `overrides`, refusing names it does not have."""
+    overrides = dict(overrides or {})
+    unknown = sorted(set(overrides) - set(defaults))
+    if unknown:
+        raise UnknownNameError(what, unknown, defaults)
+    return {**defaults, **overrides}
+
+
+def _as_block_list(blocks_):
+    if isinstance(blocks_, ct.InputOutputSystem):
+        return [blocks_]
+    blocks_ = list(blocks_)
+    for block in blocks_:
+        if not isinstance(block, ct.InputOutputSystem):
+            raise TypeError(f"controller blocks must be python-control "
+                            f"systems, got {block!r}")
+    return blocks_
+
+
+def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
+                extra_blocks=(), outputs=(), name='closed_loop'):
+    """Assemble a controller with the reference model and the plant.
+
+    Parameters
+    ----------
+    controller : InputOutputSystem or list of them
+        Blocks that together output ``i_ref`` from signals of
+        `MEASURED_SIGNALS` (and their own internal signals).  They may not
+        read ``omega``: the speed is not measured.
+    plant : dict, optional
+        Overrides of `NOMINAL_PLANT` (``a1, a2, b0, a3, a4, a5``).
+    gains : dict, optional
+        Overrides of the reference-model and current-loop gains of
+        `NOMINAL_GAINS` (``lam1, lam2, kp, Ti``).
+    ideal_current : bool, optional
+        Drive the arm by ``i_ref`` directly (no motor, no PI loop, no
+        voltage ``u``).
+    extra_blocks : list of InputOutputSystem, optional
+        Blocks that observe the loop without acting on it (a monitor); they
+        may read any signal.
+    outputs : list of str, optional
+        Signals to expose besides ``theta, omega, yr, yr_dot, yr_ddot,
+        i_ref, i`` and ``u``.
+    name : str, optional
+        Name of the closed loop.
+
+    Returns
+    -------
+    InterconnectedSystem
+        Input ``v`` [rad] (the desired angle); outputs ``theta`` [rad],
+        ``omega`` [rad/s], ``yr, yr_dot, yr_ddot``, ``i_ref`` and ``i``
+        [A], ``u`` [V] (not with an ideal current) and `outputs`.
+    """
+    controller = _as_block_list(controller)
+    for block in controller:
+        if 'omega' in block.input_labels:
+            raise ValueError(
+                f"controller block '{block.name}' reads 'omega': the arm's "
+                "speed is not measured; a controller may read "
+                f"{', '.join(MEASURED_SIGNALS)}")
+    produced = {label for block in controller for label in block.output_labels}
+    if 'i_ref' not in produced:
+        raise ValueError("the controller blocks must output 'i_ref', "
+                         "the current command")
+    plant = _merged('plant parameter', plant, NOMINAL_PLANT)
+    drive_gains = {k: NOMINAL_GAINS[k] for k in ('lam1', 'lam2', 'kp', 'Ti')}
+    gains = _merged('loop gain', gains, drive_gains)
+
+    plant_blocks = [blocks.arm(plant['a1'], plant['a2'], plant['b0'])]
+    if ideal_current:
+        plant_blocks.append(blocks.ideal_current_source())
+        loop_outputs = [s for s in _LOOP_OUTPUTS if s != 'u']
+    else:
+        plant_blocks += [
+            blocks.motor(plant['a3'], plant['a4'], plant['a5']),
+            blocks.pi_current_controller(gains['kp'], gains['Ti'])]
+        loop_outputs = list(_LOOP_OUTPUTS)
+    reference = blocks.reference_model(gains['lam1'], gains['lam2'])
+    loop_outputs += [s for s in outputs if s not in loop_outputs]
+    return ct.interconnect(
+        [reference, *controller, *plant_blocks, *extra_blocks],
+        inputs=['v'], outputs=loop_outputs, name=name)
+
+
+def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
+                  monitor=True, name='adaptive_loop'):
+    """The paper's adaptive loop: law (13)-(14), filters (15), model (16).
+
+    Parameters
+    ----------
+    ideal_current : bool, optional
+        Drive the arm by the command itself, as the design assumes; the
+        Lyapunov identity then holds exactly.
+    plant : dict, optional
+        Overrides of `NOMINAL_PLANT` for the true plant.
+    gains : dict, optional
+        Overrides of `NOMINAL_GAINS`.
+    monitor : bool, optional
+        Include the teaching monitor (outputs ``eps1, eps2, z1, z2, V,
+        dissipation_rate, dissipated``); it reads the true plant; the
+        controller never does.
+    name : str, optional
+        Name of the closed loop.
+
+    Returns
+    -------
+    InterconnectedSystem
+        Input ``v``; the outputs of `closed_loop`, the estimates
+        ``a1_hat, a2_hat, b0_hat, p_hat`` and the monitor's outputs.
+    """
+    g = _merged('gain', gains, NOMINAL_GAINS)
+    law_gains = {k: g[k] for k in ('c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p',
+                                   'Gamma')}
+    controller = [
+        blocks.kfilters(g['k1'], g['k2']),
+        blocks.adaptive_law(**law_gains, sign_b0=g['sign_b0'])]
+    extra, outputs = [], list(blocks.ESTIMATE_SIGNALS)
+    if monitor:
+        truth = _merged('plant parameter', plant, NOMINAL_PLANT)
+        extra.append(blocks.lyapunov_monitor(
+            truth['a1'], truth['a2'], truth['b0'], **law_gains))
+        outputs += ['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
+                    'dissipated']
+    return closed_loop(
+        controller, plant=plant, ideal_current=ideal_current,
+        gains={k: g[k] for k in ('lam1', 'lam2', 'kp', 'Ti')},
+        extra_blocks=extra, outputs=outputs, name=name)
+
+
+def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
+             name='pid_loop'):
+    """The linear baseline: a PID position loop around the same plant.
+
+    Parameters
+    ----------
+    ideal_current : bool, optional
+        Drive the arm by the command itself.
+    plant : dict, optional
+        Overrides of `NOMINAL_PLANT` for the true plant.
+    gains : dict, optional
+        Overrides of the reference-model and current-loop gains.
+    pid : dict, optional
+        Overrides of the PID gains, which default to `pid_gains` on the
+        nominal model (a fixed tuning, whatever the true plant is).
+    name : str, optional
+        Name of the closed loop.
+
+    Returns
+    -------
+    InterconnectedSystem
+        Input ``v``; the outputs of `closed_loop`.
+    """
+    p = _merged('PID gain', pid, pid_gains())
+    return closed_loop(blocks.pid_position_controller(**p), plant=plant,
+                       gains=gains, ideal_current=ideal_current, name=name)
