@@ -7,18 +7,27 @@ a message that names the parameter and says what is allowed.
 
 import numpy as np
 
-__all__ = ['check_finite', 'check_positive', 'check_nonnegative',
-           'check_nonzero', 'check_sign', 'positive_params', 'gain_matrix']
+__all__ = ['check_real', 'check_finite', 'check_limit', 'check_positive',
+           'check_nonnegative', 'check_nonzero', 'check_sign',
+           'positive_params', 'gain_matrix']
 
 
-def check_finite(name, value):
-    """Return `value` as a float, or raise if it is not a finite real."""
+def check_real(name, value):
+    """Return `value` as a float, or raise TypeError if it is not real."""
+    if isinstance(value, str | bytes | complex | np.complexfloating):
+        raise TypeError(
+            f"parameter '{name}' must be a real number, got {value!r}")
     try:
-        number = float(value)
+        return float(value)
     except (TypeError, ValueError):
         raise TypeError(
             f"parameter '{name}' must be a real number, got {value!r}"
         ) from None
+
+
+def check_finite(name, value):
+    """Return `value` as a float, or raise if it is not a finite real."""
+    number = check_real(name, value)
     if not np.isfinite(number):
         raise ValueError(f"parameter '{name}' must be finite, got {value!r}")
     return number
@@ -31,6 +40,13 @@ def check_positive(name, value):
         raise ValueError(
             f"parameter '{name}' must be positive, got {value!r}")
     return number
+
+
+def check_limit(name, value):
+    """Return a limit as a float: positive, with +inf meaning no limit."""
+    if np.isposinf(check_real(name, value)):
+        return np.inf
+    return check_positive(name, value)
 
 
 def check_nonnegative(name, value):

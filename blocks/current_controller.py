@@ -1,33 +1,48 @@
 """PI controller that makes the armature current follow its command."""
 
 import control as ct
+import numpy as np
 
-from .checks import positive_params
+from .checks import check_limit, positive_params
 
 __all__ = ['pi_current_controller']
 
 
+def _pi_terms(x, u, params):
+    """Error, unsaturated and saturated voltage."""
+    kp, u_max = params['kp'], params['u_max']
+    i_ref, i = u
+    error = i_ref - i
+    # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit.
+    voltage = kp * error + x[0]
+    return error, voltage, np.clip(voltage, -u_max, u_max)
+
+
 def _pi_update(t, x, u, params):
     Ti = params['Ti']
-    i_ref, i = u
-    # Eq. (17): v03' = (uc - eta3)/Ti
-    return [(i_ref - i) / Ti]
+    error, voltage, saturated = _pi_terms(x, u, params)
+    # Eq. (17): v03' = (uc - eta3)/Ti; the back-calculation term (zero
+    # while the drive is not saturated) stops the integrator winding up.
+    return [(error + (saturated - voltage) / params['kp']) / Ti]
 
 
 def _pi_output(t, x, u, params):
-    kp = params['kp']
-    i_ref, i = u
-    # Eq. (17): u = kp*(uc - eta3) + v03
-    return [kp * (i_ref - i) + x[0]]
+    return [_pi_terms(x, u, params)[2]]
 
 
-def pi_current_controller(kp, Ti, *, name='current_pi'):
+def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     """PI current controller of eq. (17), the inner loop of both designs.
 
-    ``u = kp*(i_ref - i) + v03`` with ``v03' = (i_ref - i)/Ti``.  Choosing
-    ``Ti = L/R`` cancels the armature pole, leaving a current loop of
-    bandwidth about ``kp/L``: it must be much faster than the arm for the
-    adaptive design's assumption (current = command) to hold.
+    ``u = sat(kp*(i_ref - i) + v03)`` with ``v03' = (i_ref - i)/Ti``.
+    Choosing ``Ti = L/R`` cancels the armature pole, leaving a current loop
+    of bandwidth about ``kp/L``: it must be much faster than the arm for
+    the adaptive design's assumption (current = command) to hold.
+
+    With a finite ``u_max`` the drive saturates at ``+-u_max`` and the
+    integrator is wound back by back-calculation,
+    ``v03' = (e + (sat(u) - u)/kp)/Ti``: while saturated the integrator
+    settles where the unsaturated voltage sits on the limit, so the loop
+    leaves saturation as soon as the error changes sign.
 
     Parameters
     ----------
@@ -35,6 +50,9 @@ def pi_current_controller(kp, Ti, *, name='current_pi'):
         Proportional gain [V/A], > 0.
     Ti : float
         Integral time constant [s], > 0.
+    u_max : float, optional
+        Voltage limit of the drive [V], > 0; infinite (the default) for an
+        unlimited drive.
     name : str, optional
         System name.
 
@@ -42,9 +60,10 @@ def pi_current_controller(kp, Ti, *, name='current_pi'):
     -------
     NonlinearIOSystem
         Inputs ``i_ref`` and ``i`` [A]; output ``u`` [V]; state ``v03``
-        [V]; parameters ``kp``, ``Ti``.
+        [V]; parameters ``kp``, ``Ti``, ``u_max``.
     """
-    params = positive_params(kp=kp, Ti=Ti)
+    params = {**positive_params(kp=kp, Ti=Ti),
+              'u_max': check_limit('u_max', u_max)}
     return ct.nlsys(
         _pi_update, _pi_output, inputs=['i_ref', 'i'], outputs=['u'],
         states=['v03'], params=params, name=name)

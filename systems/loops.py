@@ -21,6 +21,7 @@ __all__ = ['closed_loop', 'adaptive_loop', 'pid_loop', 'MEASURED_SIGNALS']
 MEASURED_SIGNALS = ('v', 'yr', 'yr_dot', 'yr_ddot', 'theta', 'i')
 
 _PLANT_KEYS = ('a1', 'a2', 'b0', 'a3', 'a4', 'a5')
+_DRIVE_GAINS = ('lam1', 'lam2', 'kp', 'Ti', 'u_max')
 _LOOP_OUTPUTS = ['theta', 'omega', 'yr', 'yr_dot', 'yr_ddot', 'i_ref', 'i',
                  'u']
 
@@ -45,8 +46,26 @@ def _as_block_list(blocks_):
     return blocks_
 
 
+def _reading_sensor(controller, sensor):
+    """Copies of the controller blocks that read ``theta_meas``."""
+    if list(sensor.input_labels) != ['theta'] or \
+            list(sensor.output_labels) != ['theta_meas']:
+        raise ValueError(
+            f"sensor '{sensor.name}' must have the one input 'theta' and "
+            f"the one output 'theta_meas', not {sensor.input_labels} -> "
+            f"{sensor.output_labels}")
+    renamed = []
+    for block in controller:
+        copy = block.copy(name=block.name)
+        copy.set_inputs(['theta_meas' if label == 'theta' else label
+                         for label in block.input_labels])
+        renamed.append(copy)
+    return renamed
+
+
 def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
-                extra_blocks=(), outputs=(), name='closed_loop'):
+                sensor=None, extra_blocks=(), outputs=(),
+                name='closed_loop'):
     """Assemble a controller with the reference model and the plant.
 
     Parameters
@@ -59,10 +78,15 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
         Overrides of `NOMINAL_PLANT` (``a1, a2, b0, a3, a4, a5``).
     gains : dict, optional
         Overrides of the reference-model and current-loop gains of
-        `NOMINAL_GAINS` (``lam1, lam2, kp, Ti``).
+        `NOMINAL_GAINS` (``lam1, lam2, kp, Ti, u_max``).
     ideal_current : bool, optional
         Drive the arm by ``i_ref`` directly (no motor, no PI loop, no
         voltage ``u``).
+    sensor : InputOutputSystem, optional
+        An angle sensor with input ``theta`` (the true angle) and output
+        ``theta_meas``.  The controller blocks then read ``theta_meas`` in
+        place of ``theta`` (they are copied with that input renamed); the
+        loop outputs both.
     extra_blocks : list of InputOutputSystem, optional
         Blocks that observe the loop without acting on it (a monitor); they
         may read any signal.
@@ -90,8 +114,11 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
     if 'i_ref' not in produced:
         raise ValueError("the controller blocks must output 'i_ref', "
                          "the current command")
+    if sensor is not None:
+        controller = _reading_sensor(controller, sensor)
+        outputs = ['theta_meas', *outputs]
     plant = _merged('plant parameter', plant, NOMINAL_PLANT)
-    drive_gains = {k: NOMINAL_GAINS[k] for k in ('lam1', 'lam2', 'kp', 'Ti')}
+    drive_gains = {k: NOMINAL_GAINS[k] for k in _DRIVE_GAINS}
     gains = _merged('loop gain', gains, drive_gains)
 
     plant_blocks = [blocks.arm(plant['a1'], plant['a2'], plant['b0'])]
@@ -101,17 +128,19 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
     else:
         plant_blocks += [
             blocks.motor(plant['a3'], plant['a4'], plant['a5']),
-            blocks.pi_current_controller(gains['kp'], gains['Ti'])]
+            blocks.pi_current_controller(gains['kp'], gains['Ti'],
+                                         gains['u_max'])]
         loop_outputs = list(_LOOP_OUTPUTS)
     reference = blocks.reference_model(gains['lam1'], gains['lam2'])
     loop_outputs += [s for s in outputs if s not in loop_outputs]
     return ct.interconnect(
-        [reference, *controller, *plant_blocks, *extra_blocks],
+        [reference, *controller, *plant_blocks,
+         *([] if sensor is None else [sensor]), *extra_blocks],
         inputs=['v'], outputs=loop_outputs, name=name)
 
 
 def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
-                  monitor=True, name='adaptive_loop'):
+                  sensor=None, monitor=True, name='adaptive_loop'):
     """The paper's adaptive loop: law (13)-(14), filters (15), model (16).
 
     Parameters
@@ -123,6 +152,8 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         Overrides of `NOMINAL_PLANT` for the true plant.
     gains : dict, optional
         Overrides of `NOMINAL_GAINS`.
+    sensor : InputOutputSystem, optional
+        Angle sensor between arm and controller; see `closed_loop`.
     monitor : bool, optional
         Include the teaching monitor (outputs ``eps1, eps2, z1, z2, V,
         dissipation_rate, dissipated``); it reads the true plant; the
@@ -150,13 +181,13 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         outputs += ['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
                     'dissipated']
     return closed_loop(
-        controller, plant=plant, ideal_current=ideal_current,
-        gains={k: g[k] for k in ('lam1', 'lam2', 'kp', 'Ti')},
+        controller, plant=plant, ideal_current=ideal_current, sensor=sensor,
+        gains={k: g[k] for k in _DRIVE_GAINS},
         extra_blocks=extra, outputs=outputs, name=name)
 
 
 def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
-             name='pid_loop'):
+             sensor=None, name='pid_loop'):
     """The linear baseline: a PID position loop around the same plant.
 
     Parameters
@@ -170,6 +201,8 @@ def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
     pid : dict, optional
         Overrides of the PID gains, which default to `pid_gains` on the
         nominal model (a fixed tuning, whatever the true plant is).
+    sensor : InputOutputSystem, optional
+        Angle sensor between arm and controller; see `closed_loop`.
     name : str, optional
         Name of the closed loop.
 
@@ -180,4 +213,5 @@ def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
     """
     p = _merged('PID gain', pid, pid_gains())
     return closed_loop(blocks.pid_position_controller(**p), plant=plant,
-                       gains=gains, ideal_current=ideal_current, name=name)
+                       gains=gains, ideal_current=ideal_current,
+                       sensor=sensor, name=name)

@@ -89,12 +89,14 @@ NOMINAL_PLANT = plant_parameters()
 #: Ti = L/R cancels the armature pole and kp = 25 V/A gives a current-loop
 #: bandwidth kp/L = 1000 rad/s, 250 times the reference model's, so that
 #: the current follows its command as the design assumes (with kp = 2 V/A
-#: the loop can burst; see the parameters note).
+#: the loop can burst; see the parameters note).  The drive is unlimited
+#: (u_max = inf) unless a voltage limit is given.
 NOMINAL_GAINS = {
     'lam1': 16.0, 'lam2': 8.0,
     'c1': 5.0, 'c2': 5.0, 'k1': 20.0, 'k2': 100.0, 'd1': 1.0,
     'gamma_p': 1.0, 'Gamma': 1.0, 'sign_b0': 1.0,
     'kp': 25.0, 'Ti': NOMINAL_PHYSICAL['L'] / NOMINAL_PHYSICAL['R'],
+    'u_max': math.inf,
 }
 
 #: Default initial estimates: the nominal model's values (what an engineer

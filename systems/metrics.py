@@ -1,0 +1,86 @@
+"""Tracking and effort metrics of one closed-loop response."""
+
+import numpy as np
+from scipy.integrate import trapezoid
+
+__all__ = ['metrics', 'SETTLING_BAND']
+
+#: Settling band, as a fraction of the size of the last set-point move.
+SETTLING_BAND = 0.02
+
+
+def _last_move(t, v, theta):
+    """Start time, start value and size of the last set-point move."""
+    changes = np.flatnonzero(np.diff(v) != 0)
+    if changes.size == 0:
+        return t[0], theta[0], v[-1] - theta[0]
+    # A step between two samples is a ramp between them (python-control
+    # interpolates inputs linearly): the move starts at the earlier one.
+    # Consecutive changing samples (a ramp) belong to the same move.
+    first = changes[-1]
+    while first > 0 and first - 1 in changes:
+        first -= 1
+    return t[first], v[first], v[-1] - v[first]
+
+
+def metrics(resp):
+    """Tracking and effort metrics of a closed-loop response.
+
+    Parameters
+    ----------
+    resp : TimeResponseData
+        A response of a loop with outputs ``theta`` and ``yr`` and input
+        ``v``; ``i`` and ``u`` are used where present.
+
+    Returns
+    -------
+    dict
+        ``iae``, ``ise``, ``itae``: integrals of ``|e|``, ``e^2`` and
+        ``t*|e|`` for the tracking error ``e = theta - yr`` (trapezoidal
+        rule over the response's time points); ``max_abs_error`` [rad];
+        ``settling_time`` [s]: time from the start of the last set-point
+        move until ``theta`` stays within `SETTLING_BAND` of that move's
+        size around the final set-point (``inf`` if it never does within the
+        record, 0 for a move of size zero); ``overshoot`` [%]: largest
+        excursion past the final set-point in the direction of the last
+        move, relative to its size; ``peak_current`` and ``rms_current``
+        [A]; ``peak_voltage`` [V] (``nan`` without a voltage, e.g. with an
+        ideal current).
+    """
+    t = np.asarray(resp.time)
+    outputs = resp.outputs
+    theta, error = outputs['theta'], outputs['theta'] - outputs['yr']
+    v = np.broadcast_to(resp.inputs['v'], t.shape) \
+        if np.ndim(resp.inputs['v']) == 0 else np.asarray(resp.inputs['v'])
+
+    start, _, size = _last_move(t, v, theta)
+    after = t >= start
+    deviation = theta[after] - v[-1]
+    if size == 0:
+        settling, overshoot = 0.0, 0.0
+    else:
+        outside = np.flatnonzero(np.abs(deviation) > SETTLING_BAND * abs(size))
+        if outside.size == 0:
+            settling = 0.0
+        elif outside[-1] == deviation.size - 1:
+            settling = np.inf
+        else:
+            settling = t[after][outside[-1] + 1] - start
+        overshoot = max(0.0, 100 * np.max(np.sign(size) * deviation)
+                        / abs(size))
+
+    labels = resp.output_labels
+    current = outputs['i'] if 'i' in labels else np.full_like(t, np.nan)
+    duration = t[-1] - t[0]
+    return {
+        'iae': trapezoid(np.abs(error), t),
+        'ise': trapezoid(error**2, t),
+        'itae': trapezoid(t * np.abs(error), t),
+        'max_abs_error': np.max(np.abs(error)),
+        'settling_time': float(settling),
+        'overshoot': float(overshoot),
+        'peak_current': np.max(np.abs(current)),
+        'rms_current': np.sqrt(trapezoid(current**2, t) / duration),
+        'peak_voltage': (np.max(np.abs(outputs['u'])) if 'u' in labels
+                         else np.nan),
+    }
