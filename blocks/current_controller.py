@@ -19,11 +19,12 @@ def _pi_terms(x, u, params):
 
 
 def _pi_update(t, x, u, params):
-    Ti = params['Ti']
+    kp, Ti = params['kp'], params['Ti']
     error, voltage, saturated = _pi_terms(x, u, params)
-    # Eq. (17): v03' = (uc - eta3)/Ti; the back-calculation term (zero
-    # while the drive is not saturated) stops the integrator winding up.
-    return [(error + (saturated - voltage) / params['kp']) / Ti]
+    # Eq. (17) in standard form, v03' = kp*(uc - eta3)/Ti; the
+    # back-calculation term (zero while the drive is not saturated) stops
+    # the integrator winding up.
+    return [(kp * error + saturated - voltage) / Ti]
 
 
 def _pi_output(t, x, u, params):
@@ -33,16 +34,21 @@ def _pi_output(t, x, u, params):
 def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     """PI current controller of eq. (17), the inner loop of both designs.
 
-    ``u = sat(kp*(i_ref - i) + v03)`` with ``v03' = (i_ref - i)/Ti``.
-    Choosing ``Ti = L/R`` cancels the armature pole, leaving a current loop
-    of bandwidth about ``kp/L``: it must be much faster than the arm for
-    the adaptive design's assumption (current = command) to hold.
+    ``u = kp*(i_ref - i) + v03`` with ``v03' = kp*(i_ref - i)/Ti``, i.e.
+    ``u = kp*(1 + 1/(Ti*s))*(i_ref - i)``.  The paper prints
+    ``v03' = (uc - eta3)/Ti``, in which Ti is not a time (its units are
+    A s/V); the standard form used here makes Ti the integration time
+    constant the text names (the printed form is this one with Ti
+    replaced by ``kp*Ti``).  Choosing ``Ti = L/R`` then cancels the
+    armature pole: the current follows its command as a first-order lag
+    of bandwidth ``kp/L`` (``kp*a5``), which must be much faster than the
+    arm for the adaptive design's assumption (current = command) to hold.
 
     With a finite ``u_max`` the drive saturates at ``+-u_max`` and the
     integrator is wound back by back-calculation,
-    ``v03' = (e + (sat(u) - u)/kp)/Ti``: while saturated the integrator
-    settles where the unsaturated voltage sits on the limit, so the loop
-    leaves saturation as soon as the error changes sign.
+    ``v03' = (kp*e + sat(u) - u)/Ti``: while saturated the integrator
+    state settles at the limit, so the loop leaves saturation as soon as
+    the error changes sign.
 
     Parameters
     ----------

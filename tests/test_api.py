@@ -1,0 +1,322 @@
+"""The user's view: signal names, overrides, and errors that name culprits."""
+
+import control as ct
+import numpy as np
+import pytest
+
+import blocks
+import systems
+from systems import NOMINAL_PLANT, UnknownNameError, simulate
+
+TIMEPTS = np.linspace(0, 0.5, 101)
+
+
+def nominal_blocks():
+    gains = systems.NOMINAL_GAINS
+    law = {k: gains[k] for k in ('c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p',
+                                 'Gamma')}
+    p = NOMINAL_PLANT
+    return {
+        'arm': blocks.arm(p['a1'], p['a2'], p['b0']),
+        'motor': blocks.motor(p['a3'], p['a4'], p['a5']),
+        'current_pi': blocks.pi_current_controller(25.0, 5e-3),
+        'reference': blocks.reference_model(16.0, 8.0),
+        'kfilters': blocks.kfilters(20.0, 100.0),
+        'adaptive_law': blocks.adaptive_law(**law),
+        'pid': blocks.pid_position_controller(**systems.pid_gains()),
+        'monitor': blocks.lyapunov_monitor(p['a1'], p['a2'], p['b0'], **law),
+        'ideal_current': blocks.ideal_current_source(),
+    }
+
+
+@pytest.mark.parametrize('name, inputs, outputs, params', [
+    ('arm', ['i'], ['theta', 'omega'], ['a1', 'a2', 'b0']),
+    ('motor', ['u', 'omega'], ['i'], ['a3', 'a4', 'a5']),
+    ('current_pi', ['i_ref', 'i'], ['u'], ['kp', 'Ti', 'u_max']),
+    ('reference', ['v'], ['yr', 'yr_dot', 'yr_ddot'], ['lam1', 'lam2']),
+    ('kfilters', ['theta', 'i_ref', 'n1', 'n2'], blocks.FILTER_SIGNALS,
+     ['k1', 'k2']),
+    ('adaptive_law', ['theta', 'yr', 'yr_dot', 'yr_ddot',
+                      *blocks.FILTER_SIGNALS],
+     ['i_ref', 'n1', 'n2', 'a1_hat', 'a2_hat', 'b0_hat', 'p_hat'],
+     ['c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p', 'Gamma', 'sign_b0']),
+    ('pid', ['yr', 'theta'], ['i_ref'],
+     ['pid_kp', 'pid_ki', 'pid_kd', 'pid_tf']),
+    ('monitor', None, ['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
+                       'dissipated'],
+     ['a1', 'a2', 'b0', 'c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p', 'Gamma']),
+])
+def test_block_signals_and_parameters(name, inputs, outputs, params):
+    block = nominal_blocks()[name]
+    assert isinstance(block, ct.NonlinearIOSystem)
+    assert block.name == name
+    if inputs is not None:
+        assert block.input_labels == inputs
+    assert block.output_labels == outputs
+    assert sorted(block.params) == sorted(params)
+
+
+def test_no_controller_reads_the_speed_or_the_true_plant():
+    b = nominal_blocks()
+    for name in ('adaptive_law', 'kfilters', 'pid'):
+        assert 'omega' not in b[name].input_labels
+        assert not {'a1', 'a2', 'b0', 'a3', 'a4', 'a5'} & set(b[name].params)
+
+
+def test_block_names_can_be_overridden():
+    assert blocks.arm(0.3, 35.0, 15.0, name='link').name == 'link'
+    assert blocks.adaptive_law(5, 5, 20, 100, 1, 1, 1, name='law').name == \
+        'law'
+
+
+def test_no_two_blocks_share_a_parameter_name_with_different_meaning():
+    """The flat namespace: PID gains carry a prefix, the PI loop's do not."""
+    pid = set(nominal_blocks()['pid'].params)
+    pi = set(nominal_blocks()['current_pi'].params)
+    assert not pid & pi
+
+
+@pytest.mark.parametrize('ideal_current', [False, True])
+def test_loop_signals(ideal_current):
+    common = ['theta', 'omega', 'yr', 'yr_dot', 'yr_ddot', 'i_ref', 'i']
+    drive = [] if ideal_current else ['u']
+    adaptive = systems.adaptive_loop(ideal_current)
+    assert adaptive.input_labels == ['v']
+    assert adaptive.output_labels == [
+        *common, *drive, 'a1_hat', 'a2_hat', 'b0_hat', 'p_hat', 'eps1',
+        'eps2', 'z1', 'z2', 'V', 'dissipation_rate', 'dissipated']
+    pid = systems.pid_loop(ideal_current)
+    assert pid.input_labels == ['v']
+    assert pid.output_labels == [*common, *drive]
+
+
+def test_response_outputs_are_addressed_by_name():
+    resp = simulate(systems.pid_loop(), TIMEPTS, 0.5)
+    assert isinstance(resp, ct.TimeResponseData)
+    assert resp.outputs['theta'].shape == TIMEPTS.shape
+    np.testing.assert_array_equal(resp.time, TIMEPTS)
+
+
+def test_setpoint_may_be_an_array_over_the_time_points():
+    v = np.where(TIMEPTS < 0.25, 0.0, 0.5)
+    resp = simulate(systems.pid_loop(), TIMEPTS, v)
+    np.testing.assert_array_equal(resp.inputs['v'], v)
+    assert np.max(np.abs(resp.outputs['theta'][TIMEPTS < 0.25])) < 1e-9
+
+
+def test_parameter_override_reaches_the_plant_and_the_monitor():
+    """A heavier arm (smaller b0) slows the start: b0 reaches the arm.
+
+    The Lyapunov identity holding with the override shows the monitor's
+    truth followed it too (with a stale b0 it would not).
+    """
+    loop = systems.adaptive_loop(ideal_current=True)
+    heavy = {'b0': NOMINAL_PLANT['b0'] / 2, 'a2': NOMINAL_PLANT['a2'] / 2}
+    nominal = simulate(loop, TIMEPTS, 1.0)
+    varied = simulate(loop, TIMEPTS, 1.0, params=heavy)
+    assert not np.allclose(nominal.outputs['theta'], varied.outputs['theta'])
+    V, dissipated = varied.outputs['V'], varied.outputs['dissipated']
+    assert np.max(np.abs(V + dissipated - V[0])) < 1e-6 * V[0]
+
+
+def test_gain_override_equals_building_the_loop_with_that_gain():
+    loop = systems.adaptive_loop()
+    overridden = simulate(loop, TIMEPTS, 1.0, params={'c1': 8.0})
+    built = simulate(systems.adaptive_loop(gains={'c1': 8.0}), TIMEPTS, 1.0)
+    np.testing.assert_allclose(overridden.outputs['theta'],
+                               built.outputs['theta'], atol=1e-9)
+
+
+def test_loop_built_on_another_plant_matches_an_override():
+    plant = systems.plant_parameters(M0=0.0)
+    built = simulate(systems.pid_loop(plant=plant), TIMEPTS, 1.0)
+    overridden = simulate(systems.pid_loop(), TIMEPTS, 1.0, params=plant)
+    np.testing.assert_allclose(built.outputs['theta'],
+                               overridden.outputs['theta'], atol=1e-9)
+
+
+def test_estimates_set_the_initial_state_and_p_follows_b0():
+    loop = systems.adaptive_loop()
+    resp = simulate(loop, TIMEPTS[:3], 0.0, estimates={'a2': 20.0, 'b0': 8.0})
+    outputs = resp.outputs
+    assert outputs['a2_hat'][0] == 20.0
+    assert outputs['b0_hat'][0] == 8.0
+    assert outputs['p_hat'][0] == pytest.approx(1 / 8.0)
+    assert outputs['a1_hat'][0] == systems.NOMINAL_ESTIMATES['a1']
+
+
+def test_initial_state_by_label():
+    resp = simulate(systems.pid_loop(), TIMEPTS, 0.0,
+                    initial_state={'arm_theta': 0.3})
+    assert resp.outputs['theta'][0] == 0.3
+
+
+@pytest.mark.parametrize('kwargs, culprit', [
+    ({'params': {'kp_pid': 3.0}}, 'kp_pid'),
+    ({'params': {'M0': 1.0}}, 'M0'),
+    ({'estimates': {'b1': 1.0}}, 'b1'),
+    ({'initial_state': {'theta': 1.0}}, 'theta'),
+])
+def test_unknown_names_raise_naming_them_and_listing_valid_ones(kwargs,
+                                                                 culprit):
+    loop = systems.adaptive_loop()
+    with pytest.raises(UnknownNameError) as info:
+        simulate(loop, TIMEPTS, 1.0, **kwargs)
+    message = str(info.value)
+    assert repr(culprit) in message
+    assert 'valid names are' in message
+
+
+def test_unknown_parameter_lists_the_loops_parameters():
+    with pytest.raises(UnknownNameError, match="'kp_pid'") as info:
+        simulate(systems.pid_loop(), TIMEPTS, 1.0, params={'kp_pid': 3.0})
+    for valid in ('pid_kp', 'kp', 'Ti', 'a1', 'lam1'):
+        assert valid in str(info.value)
+    assert isinstance(info.value, KeyError)
+
+
+def test_estimates_for_a_loop_without_adaptive_law_raise():
+    with pytest.raises(ValueError, match='no adaptive law'):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0, estimates={'a1': 0.1})
+
+
+@pytest.mark.parametrize('factory, kwargs, culprit', [
+    (systems.adaptive_loop, {'gains': {'c3': 1.0}}, 'c3'),
+    (systems.adaptive_loop, {'plant': {'a6': 1.0}}, 'a6'),
+    (systems.pid_loop, {'pid': {'pid_kx': 1.0}}, 'pid_kx'),
+    (systems.pid_loop, {'gains': {'c1': 1.0}}, 'c1'),
+])
+def test_loop_factories_refuse_unknown_names(factory, kwargs, culprit):
+    with pytest.raises(UnknownNameError, match=repr(culprit)):
+        factory(**kwargs)
+
+
+@pytest.mark.parametrize('timepts, v', [
+    (np.array([0.0, 1.0, 1.0]), 1.0),
+    (np.array([[0.0, 1.0]]), 1.0),
+    (np.array([0.0]), 1.0),
+    (TIMEPTS, np.ones(5)),
+])
+def test_bad_time_grid_or_setpoint_shape_raises(timepts, v):
+    with pytest.raises(ValueError):
+        simulate(systems.pid_loop(), timepts, v)
+
+
+@pytest.mark.parametrize('factory, kwargs, culprit', [
+    (blocks.kfilters, {'k1': 0.0, 'k2': 1.0}, 'k1'),
+    (blocks.kfilters, {'k1': 1.0, 'k2': float('nan')}, 'k2'),
+    (blocks.reference_model, {'lam1': -1.0, 'lam2': 8.0}, 'lam1'),
+    (blocks.pi_current_controller, {'kp': 25.0, 'Ti': 0.0}, 'Ti'),
+    (blocks.arm, {'a1': 0.3, 'a2': 35.0, 'b0': 0.0}, 'b0'),
+    (blocks.motor, {'a3': 36.0, 'a4': -200.0, 'a5': 40.0}, 'a4'),
+    (blocks.pid_position_controller,
+     {'pid_kp': 1, 'pid_ki': 1, 'pid_kd': 1, 'pid_tf': 0}, 'pid_tf'),
+])
+def test_blocks_refuse_invalid_parameters_naming_them(factory, kwargs,
+                                                       culprit):
+    with pytest.raises(ValueError, match=f"'{culprit}'"):
+        factory(**kwargs)
+
+
+@pytest.mark.parametrize('Gamma, error', [
+    (np.array([[1.0, 2.0, 0], [0, 1.0, 0], [0, 0, 1.0]]), 'symmetric'),
+    (np.diag([1.0, -1.0, 1.0]), 'positive definite'),
+    (np.ones(2), 'shape'),
+    ('big', 'numeric'),
+])
+def test_adaptation_gain_must_be_symmetric_positive_definite(Gamma, error):
+    with pytest.raises((ValueError, TypeError), match=error):
+        blocks.adaptive_law(5, 5, 20, 100, 1, 1, Gamma)
+
+
+@pytest.mark.parametrize('Gamma', [2.0, [1.0, 2.0, 3.0], 2 * np.eye(3)])
+def test_adaptation_gain_scalar_and_vector_forms(Gamma):
+    law = blocks.adaptive_law(5, 5, 20, 100, 1, 1, Gamma)
+    assert law.params['Gamma'].shape == (3, 3)
+    np.testing.assert_array_equal(law.params['Gamma'],
+                                  np.diag(np.diag(law.params['Gamma'])))
+
+
+def test_sign_of_b0_must_be_plus_or_minus_one():
+    with pytest.raises(ValueError, match="'sign_b0'"):
+        blocks.adaptive_law(5, 5, 20, 100, 1, 1, 1, sign_b0=0.5)
+
+
+def test_controller_reading_the_speed_is_refused():
+    cheat = ct.nlsys(None, lambda t, x, u, p: [-u[0] - u[1]],
+                     inputs=['theta', 'omega'], outputs=['i_ref'],
+                     name='cheat')
+    with pytest.raises(ValueError, match="reads 'omega'"):
+        systems.closed_loop(cheat)
+
+
+def test_controller_must_output_a_current_command():
+    wrong = ct.nlsys(None, lambda t, x, u, p: u, inputs=['theta'],
+                     outputs=['u'], name='wrong')
+    with pytest.raises(ValueError, match="'i_ref'"):
+        systems.closed_loop(wrong)
+
+
+def test_a_users_own_controller_is_one_argument():
+    """A proportional controller with gravity feedforward at the set-point.
+
+    Its steady state is computable: b0*(kp*(v - theta) + a2/b0*sin(v))
+    = a2*sin(theta) is met at theta = v.  Without a speed measurement it
+    adds no damping, so the arm is given heavy friction (a1 = 20/s).
+    """
+    a2_over_b0 = NOMINAL_PLANT['a2'] / NOMINAL_PLANT['b0']
+
+    def law(t, x, u, params):
+        v, theta = u
+        return [8.0 * (v - theta) + a2_over_b0 * np.sin(v)]
+
+    mine = ct.nlsys(None, law, inputs=['v', 'theta'], outputs=['i_ref'],
+                    name='mine')
+    loop = systems.closed_loop(mine, name='my_loop')
+    assert loop.name == 'my_loop' and loop.input_labels == ['v']
+    resp = simulate(loop, np.linspace(0, 8, 801), 1.2, params={'a1': 20.0})
+    assert resp.outputs['theta'][-1] == pytest.approx(1.2, abs=1e-6)
+
+
+def test_plant_parameters_map_the_literature_arm():
+    """The numbers of the parameters note."""
+    plant = systems.plant_parameters()
+    expected = {'a1': 0.281, 'a2': 35.54, 'b0': 15.58, 'a3': 36.0,
+                'a4': 200.0, 'a5': 40.0}
+    for key, value in expected.items():
+        assert plant[key] == pytest.approx(value, abs=5e-3)
+    assert plant == NOMINAL_PLANT
+
+
+def test_plant_parameters_follow_physical_changes():
+    nominal = systems.plant_parameters()
+    heavier = systems.plant_parameters(M0=2 * 0.434)
+    assert heavier['b0'] < nominal['b0']        # more inertia
+    # The holding current a2/b0 = M g l/Kt grows with the payload's weight.
+    assert heavier['a2'] / heavier['b0'] == pytest.approx(
+        nominal['a2'] / nominal['b0'] * (0.506 / 2 + 0.868) / (0.506 / 2
+                                                                + 0.434))
+    hot = systems.plant_parameters(R=1.2 * 5.0)
+    assert hot['a4'] == pytest.approx(1.2 * nominal['a4'])
+    assert systems.plant_parameters(B0=0.0)['a1'] == 0.0
+
+
+@pytest.mark.parametrize('kwargs, error', [
+    ({'M0': -0.1}, ValueError), ({'L': 0.0}, ValueError),
+    ({'Rw': 5.0}, UnknownNameError),
+])
+def test_plant_parameters_refuse_unphysical_or_unknown(kwargs, error):
+    with pytest.raises(error, match=repr(next(iter(kwargs)))):
+        systems.plant_parameters(**kwargs)
+
+
+def test_sensor_hook_rewires_the_controller_to_the_measurement():
+    offset = ct.nlsys(None, lambda t, x, u, p: [u[0] + 0.1],
+                      inputs=['theta'], outputs=['theta_meas'], name='bias')
+    loop = systems.pid_loop(sensor=offset)
+    law = next(b for b in loop.syslist if b.name == 'pid')
+    assert law.input_labels == ['yr', 'theta_meas']
+    resp = simulate(loop, np.linspace(0, 10, 1001), 1.0)
+    # The PID nulls the measured error: the true angle ends off by the bias.
+    assert resp.outputs['theta_meas'][-1] == pytest.approx(1.0, abs=1e-5)
+    assert resp.outputs['theta'][-1] == pytest.approx(0.9, abs=1e-5)
