@@ -1,9 +1,10 @@
 """Tracking and effort metrics of one closed-loop response."""
 
+import control as ct
 import numpy as np
 from scipy.integrate import trapezoid
 
-__all__ = ['metrics', 'SETTLING_BAND']
+__all__ = ['metrics', 'split_moves', 'move_metrics', 'SETTLING_BAND']
 
 #: Settling band, as a fraction of the size of the last set-point move.
 SETTLING_BAND = 0.02
@@ -84,3 +85,36 @@ def metrics(resp):
         'peak_voltage': (np.max(np.abs(outputs['u'])) if 'u' in labels
                          else np.nan),
     }
+
+
+def split_moves(resp):
+    """The response cut into one piece per set-point move.
+
+    Each piece starts at the last sample before a step of ``v`` (so that
+    `systems.metrics` sees the step as that piece's last move) and ends at
+    the last sample before the next step; the first starts at t = 0.
+
+    Parameters
+    ----------
+    resp : TimeResponseData
+        A response with input ``v``.
+
+    Returns
+    -------
+    list of TimeResponseData
+        The pieces, with the outputs and input ``v`` of `resp`.
+    """
+    t = np.asarray(resp.time)
+    v = np.broadcast_to(resp.inputs['v'], t.shape)
+    steps = np.flatnonzero(np.diff(v) != 0)
+    edges = [0, *steps, t.size - 1]
+    outputs = np.vstack([resp.outputs[label] for label in resp.output_labels])
+    return [ct.TimeResponseData(
+        t[a:b + 1], outputs[:, a:b + 1], inputs=v[np.newaxis, a:b + 1],
+        output_labels=resp.output_labels, input_labels=['v'])
+        for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def move_metrics(resp):
+    """`metrics` of each set-point move of a response (see `split_moves`)."""
+    return [metrics(piece) for piece in split_moves(resp)]

@@ -120,8 +120,9 @@ def test_filters_rebuild_the_state_of_a_linear_plant():
     """With n = 0 the observer error obeys eps' = A0 eps.
 
     eps = x - (xi0 + a1 xi1 + a2 xi2 + b0 v0) is eq. (2); its dynamics are
-    corrected in the derivation note.  The arm (12) in output-feedback form is driven by a known current and
-    filtered; eps then decays like exp(A0 t) from its initial value.
+    corrected in the derivation note.  The arm (12) in output-feedback
+    form is driven by a known current and filtered; eps then decays like
+    exp(A0 t) from its initial value.
     """
     a1, a2, b0, k1, k2 = 0.3, 35.0, 15.0, 20.0, 100.0
     plant_and_filters = ct.interconnect(
