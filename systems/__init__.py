@@ -2,21 +2,37 @@
 
 from .errors import UnknownNameError
 from .loops import MEASURED_SIGNALS, adaptive_loop, closed_loop, pid_loop
-from .metrics import metrics
+from .metrics import metrics, move_metrics, split_moves
 from .parameters import (
-                         NOMINAL_ESTIMATES,
-                         NOMINAL_GAINS,
-                         NOMINAL_PHYSICAL,
-                         NOMINAL_PLANT,
-                         pid_gains,
-                         plant_parameters,
+    NOMINAL_ESTIMATES,
+    NOMINAL_GAINS,
+    NOMINAL_PHYSICAL,
+    NOMINAL_PLANT,
+    pid_gains,
+    plant_parameters,
 )
 from .scenarios import PAPER_HOLD, PAPER_SETPOINTS, setpoint_steps
-from .simulation import DEFAULT_SOLVER, DEFAULT_TOLERANCES, simulate
+from .simulation import (
+    DEFAULT_SOLVER,
+    DEFAULT_TOLERANCES,
+    simulate,
+    takes_estimates,
+)
+from .sweep import read_csv, records_to_rows, sweep, to_dataframe, write_csv
+from .variations import (
+    FACTORS,
+    Variant,
+    physical_grid,
+    physical_variant,
+    random_variants,
+)
 
 __all__ = ['UnknownNameError', 'MEASURED_SIGNALS', 'adaptive_loop',
            'closed_loop', 'pid_loop', 'NOMINAL_ESTIMATES', 'NOMINAL_GAINS',
            'NOMINAL_PHYSICAL', 'NOMINAL_PLANT', 'pid_gains',
            'plant_parameters', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
-           'simulate', 'metrics', 'PAPER_HOLD', 'PAPER_SETPOINTS',
-           'setpoint_steps']
+           'simulate', 'metrics', 'move_metrics', 'split_moves',
+           'PAPER_HOLD', 'PAPER_SETPOINTS',
+           'setpoint_steps', 'takes_estimates', 'sweep', 'records_to_rows',
+           'write_csv', 'read_csv', 'to_dataframe', 'FACTORS', 'Variant',
+           'physical_variant', 'physical_grid', 'random_variants']

@@ -8,7 +8,8 @@ import blocks
 from .errors import UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
-__all__ = ['simulate', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES']
+__all__ = ['simulate', 'takes_estimates', 'DEFAULT_SOLVER',
+           'DEFAULT_TOLERANCES']
 
 #: LSODA switches to a stiff (BDF) method when the motor's 5 ms armature
 #: time constant and the 1 ms current loop make the problem stiff, and
@@ -27,6 +28,11 @@ def _law_state_offset(loop):
         if list(block.state_labels) == blocks.ESTIMATE_SIGNALS:
             return offset
     return None
+
+
+def takes_estimates(loop):
+    """Whether `loop` has an adaptive law, whose initial estimates are set."""
+    return _law_state_offset(loop) is not None
 
 
 def _initial_state(loop, estimates, initial_state):
