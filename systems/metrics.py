@@ -49,7 +49,9 @@ def metrics(resp):
         ideal current).
     """
     t = np.asarray(resp.time)
-    outputs = resp.outputs
+    # Plain arrays: python-control's NamedSignal would leak into the dict.
+    outputs = {label: np.asarray(resp.outputs[label])
+               for label in resp.output_labels}
     theta, error = outputs['theta'], outputs['theta'] - outputs['yr']
     v = np.broadcast_to(resp.inputs['v'], t.shape) \
         if np.ndim(resp.inputs['v']) == 0 else np.asarray(resp.inputs['v'])
@@ -70,21 +72,21 @@ def metrics(resp):
         overshoot = max(0.0, 100 * np.max(np.sign(size) * deviation)
                         / abs(size))
 
-    labels = resp.output_labels
-    current = outputs['i'] if 'i' in labels else np.full_like(t, np.nan)
+    current = outputs.get('i', np.full_like(t, np.nan))
+    voltage = outputs.get('u', np.full_like(t, np.nan))
     duration = t[-1] - t[0]
-    return {
+    values = {
         'iae': trapezoid(np.abs(error), t),
         'ise': trapezoid(error**2, t),
         'itae': trapezoid(t * np.abs(error), t),
         'max_abs_error': np.max(np.abs(error)),
-        'settling_time': float(settling),
-        'overshoot': float(overshoot),
+        'settling_time': settling,
+        'overshoot': overshoot,
         'peak_current': np.max(np.abs(current)),
         'rms_current': np.sqrt(trapezoid(current**2, t) / duration),
-        'peak_voltage': (np.max(np.abs(outputs['u'])) if 'u' in labels
-                         else np.nan),
+        'peak_voltage': np.max(np.abs(voltage)),
     }
+    return {key: float(value) for key, value in values.items()}
 
 
 def split_moves(resp):

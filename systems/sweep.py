@@ -21,15 +21,14 @@ def _run_one(payload):
     The loop travels cloudpickled: python-control's interconnected systems
     hold closures that the standard pickle refuses.
     """
-    loop_bytes, name, variant, timepts, v, kwargs = payload
+    loop_bytes, measure_bytes, name, variant, timepts, v, kwargs = payload
     record = {'loop': name, 'label': getattr(variant, 'label', None),
               'params': dict(variant), 'ok': False, 'error': None,
               'metrics': None}
     try:
         resp = simulate(pickle.loads(loop_bytes), timepts, v,
                         params=dict(variant), **kwargs)
-        record['metrics'] = {k: float(value) for k, value in
-                             metrics(resp).items()}
+        record['metrics'] = pickle.loads(measure_bytes)(resp)
         record['ok'] = True
     except Exception as error:      # recorded: one failure stops no other
         record['error'] = f"{type(error).__name__}: {error}"
@@ -44,7 +43,7 @@ def _progress_bar(total, enabled):
 
 
 def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
-          progress=True, **simulate_kwargs):
+          progress=True, measure=None, **simulate_kwargs):
     """Simulate every loop on every variant and record the metrics.
 
     Parameters
@@ -65,6 +64,10 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         the same either way.
     progress : bool, optional
         Show a progress bar (tqdm; in notebooks too).
+    measure : callable, optional
+        Maps a response to the record's ``metrics`` dict; `metrics` by
+        default.  It runs where the simulation runs, so only
+        the numbers travel back from a worker.
     **simulate_kwargs
         Passed to `simulate` (``solve_ivp_method``, ``solve_ivp_kwargs``,
         ``initial_state``).
@@ -75,7 +78,7 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         One record per (loop, variant), loops outermost, in the given
         order: ``loop`` (name), ``label``, ``params``, ``ok``, ``error``
         (None or the message of the exception the run raised) and
-        ``metrics`` (the dict of `metrics`, None if the run failed).
+        ``metrics`` (the dict of `measure`, None if the run failed).
 
     Raises
     ------
@@ -92,13 +95,16 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
                     f"parameter in variant {index} for loop '{name}'",
                     unknown, loop.params)
     timepts = np.asarray(timepts, dtype=float)
+    measure_bytes = cloudpickle.dumps(
+        metrics if measure is None else measure)
     payloads = []
     for name, loop in loops.items():
         kwargs = dict(simulate_kwargs)
         if estimates is not None and takes_estimates(loop):
             kwargs['estimates'] = estimates
         loop_bytes = cloudpickle.dumps(loop)
-        payloads += [(loop_bytes, name, variant, timepts, v, kwargs)
+        payloads += [(loop_bytes, measure_bytes, name, variant, timepts, v,
+                      kwargs)
                      for variant in variants]
 
     bar = _progress_bar(len(payloads), progress)

@@ -1,0 +1,168 @@
+"""Sweeps and physical variations: order, failures, executors, tables."""
+
+import pickle
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+import systems
+from systems import NOMINAL_PHYSICAL, UnknownNameError, sweep
+
+TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
+LOOPS = {'pid': systems.pid_loop(),
+         'adaptive': systems.adaptive_loop(monitor=False)}
+
+
+@pytest.fixture(scope='module')
+def variants():
+    return [systems.physical_variant(payload=2), {'kp': 30.0},
+            {'pid_tf': 0.0},            # 0/0 in the PID filter: fails
+            systems.physical_variant(friction=3)]
+
+
+@pytest.fixture(scope='module')
+def pid_records(variants):
+    return sweep({'pid': LOOPS['pid']}, variants, TIMEPTS, V, progress=False)
+
+
+def test_one_record_per_loop_and_variant_in_order(variants):
+    records = sweep(LOOPS, variants[:2], TIMEPTS, V, progress=False)
+    assert [(r['loop'], r['params']) for r in records] == [
+        ('pid', dict(variants[0])), ('pid', variants[1]),
+        ('adaptive', dict(variants[0])), ('adaptive', variants[1])]
+    assert records[0]['label'] == 'payload x2'
+    assert records[1]['label'] is None
+    for record in records:
+        assert set(record) == {'loop', 'label', 'params', 'ok', 'error',
+                               'metrics'}
+
+
+def test_records_equal_separate_runs(pid_records, variants):
+    resp = systems.simulate(LOOPS['pid'], TIMEPTS, V, params=variants[0])
+    assert pid_records[0]['metrics'] == systems.metrics(resp)
+
+
+def test_a_failed_variant_is_recorded_and_the_others_run(pid_records):
+    failed = pid_records[2]
+    assert failed['ok'] is False and failed['metrics'] is None
+    # NaN signals never settle in python-control's output sweeps, which
+    # then report an algebraic loop: misleading, but an error, recorded.
+    assert failed['error'].startswith('RuntimeError: ')
+    assert all(r['ok'] for k, r in enumerate(pid_records) if k != 2)
+
+
+def test_unknown_names_are_refused_before_any_run():
+    calls = []
+
+    def measure(resp):
+        calls.append(1)
+        return {}
+
+    with pytest.raises(UnknownNameError, match="'M0'") as info:
+        sweep(LOOPS, [{'kp': 30.0}, {'M0': 1.0}], TIMEPTS, V,
+              progress=False, measure=measure)
+    assert 'variant 1' in str(info.value)
+    assert calls == []
+
+
+def test_an_executor_gives_the_same_records(pid_records, variants):
+    with ProcessPoolExecutor(max_workers=2) as executor:
+        pooled = sweep({'pid': LOOPS['pid']}, variants, TIMEPTS, V,
+                       executor=executor, progress=False)
+    assert pooled == pid_records
+    assert pooled[0]['label'] == 'payload x2'
+
+
+def test_estimates_reach_only_the_loops_with_an_adaptive_law():
+    def measure(resp):
+        labels = resp.output_labels
+        return {'b0_hat0': float(resp.outputs['b0_hat'][0])
+                if 'b0_hat' in labels else None}
+
+    records = sweep(LOOPS, [{}], TIMEPTS, V, estimates={'b0': 7.0},
+                    progress=False, measure=measure)
+    assert [r['ok'] for r in records] == [True, True]
+    assert records[1]['metrics']['b0_hat0'] == 7.0
+
+
+def test_progress_bar_is_shown_on_request(capsys):
+    sweep({'pid': LOOPS['pid']}, [{}], TIMEPTS, V, progress=True)
+    assert 'sweep' in capsys.readouterr().err
+
+
+def test_records_round_trip_through_csv(tmp_path, pid_records):
+    records = [*pid_records, {'loop': 'x', 'label': None,
+                              'params': {'Gamma': np.eye(3)}, 'ok': False,
+                              'error': 'ValueError: no', 'metrics': None}]
+    path = tmp_path / 'study.csv'
+    systems.write_csv(records, path)
+    back = systems.read_csv(path)
+    assert len(back) == len(records)
+    for original, restored in zip(records, back, strict=True):
+        assert restored['loop'] == original['loop']
+        assert restored['label'] == original['label']
+        assert restored['ok'] == original['ok']
+        assert restored['error'] == original['error']
+        assert restored['metrics'] == original['metrics']
+        assert set(restored['params']) == set(original['params'])
+    np.testing.assert_array_equal(back[-1]['params']['Gamma'], np.eye(3))
+
+
+def test_dataframe_needs_pandas_and_says_so(pid_records):
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match='pandas'):
+            systems.to_dataframe(pid_records)
+    else:
+        frame = systems.to_dataframe(pid_records)
+        assert list(frame['loop']) == ['pid'] * 4
+
+
+def test_physical_variant_scales_the_physical_quantities():
+    heavy = systems.physical_variant(payload=2, friction=3, resistance=1.2)
+    assert heavy == systems.plant_parameters(
+        M0=2 * NOMINAL_PHYSICAL['M0'], B0=3 * NOMINAL_PHYSICAL['B0'],
+        R=1.2 * NOMINAL_PHYSICAL['R'])
+    assert heavy.factors == {'payload': 2, 'friction': 3, 'resistance': 1.2}
+    assert heavy.label == 'payload x2, friction x3, resistance x1.2'
+    assert systems.physical_variant().label == 'nominal'
+    magnet = systems.physical_variant(torque_constant=0.8)
+    assert magnet['b0'] == pytest.approx(0.8 * systems.NOMINAL_PLANT['b0'])
+    assert magnet['a3'] == pytest.approx(0.8 * systems.NOMINAL_PLANT['a3'])
+
+
+def test_variants_survive_pickling():
+    variant = systems.physical_variant(payload=0)
+    back = pickle.loads(pickle.dumps(variant))
+    assert back == variant and back.label == variant.label
+
+
+@pytest.mark.parametrize('factors, error', [
+    ({'mass': 2}, UnknownNameError), ({'payload': -1}, ValueError),
+    ({'friction': float('nan')}, ValueError)])
+def test_physical_variant_refuses_bad_factors(factors, error):
+    with pytest.raises(error, match=repr(next(iter(factors)))):
+        systems.physical_variant(**factors)
+
+
+def test_grid_is_the_full_product_in_order():
+    grid = systems.physical_grid(payload=[0, 1, 3], friction=[0.5, 5])
+    assert [v.factors for v in grid] == [
+        {'payload': p, 'friction': f} for p in (0, 1, 3) for f in (0.5, 5)]
+
+
+def test_random_variants_are_seeded_and_within_range():
+    first = systems.random_variants(5, seed=3, payload=(0, 3),
+                                    resistance=(0.7, 1.3))
+    again = systems.random_variants(5, seed=3, payload=(0, 3),
+                                    resistance=(0.7, 1.3))
+    other = systems.random_variants(5, seed=4, payload=(0, 3),
+                                    resistance=(0.7, 1.3))
+    assert first == again and first != other
+    for variant in first:
+        assert 0 <= variant.factors['payload'] <= 3
+        assert 0.7 <= variant.factors['resistance'] <= 1.3
+    with pytest.raises(ValueError, match="'payload'"):
+        systems.random_variants(2, payload=(3, 1))
