@@ -10,9 +10,22 @@ from ._interlaced import (
     error_coordinates,
     observer_p0,
 )
-from .checks import check_sign, gain_matrix, positive_params
+from .checks import (
+    apply_rules,
+    check_gain_matrix,
+    check_positive,
+    check_sign,
+    gain_matrix,
+    with_rules,
+)
 
-__all__ = ['adaptive_law']
+__all__ = ['adaptive_law', 'LAW_RULES']
+
+#: Rules of the law's gains (the monitor shares them).
+LAW_RULES = {'c1': check_positive, 'c2': check_positive,
+             'k1': check_positive, 'k2': check_positive,
+             'd1': check_positive, 'gamma_p': check_positive,
+             'Gamma': check_gain_matrix}
 
 
 def _law_terms(x, u, params):
@@ -104,12 +117,11 @@ def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
         estimates; parameters ``c1, c2, k1, k2, d1, gamma_p, Gamma,
         sign_b0``.
     """
-    params = positive_params(c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
-                             gamma_p=gamma_p)
-    params['Gamma'] = gain_matrix(Gamma)
-    params['sign_b0'] = check_sign('sign_b0', sign_b0)
-    return ct.nlsys(
+    rules = {**LAW_RULES, 'sign_b0': check_sign}
+    params = apply_rules(rules, c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
+                         gamma_p=gamma_p, Gamma=Gamma, sign_b0=sign_b0)
+    return with_rules(ct.nlsys(
         _law_update, _law_output,
         inputs=['theta', *REFERENCE_SIGNALS, *FILTER_SIGNALS],
         outputs=['i_ref', 'n1', 'n2', *ESTIMATE_SIGNALS],
-        states=ESTIMATE_SIGNALS, params=params, name=name)
+        states=ESTIMATE_SIGNALS, params=params, name=name), rules)

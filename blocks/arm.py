@@ -3,9 +3,11 @@
 import control as ct
 import numpy as np
 
-from .checks import check_nonnegative, check_nonzero
+from .checks import apply_rules, check_b0, check_nonnegative, with_rules
 
 __all__ = ['arm']
+
+_RULES = {'a1': check_nonnegative, 'a2': check_nonnegative, 'b0': check_b0}
 
 
 def _arm_update(t, x, u, params):
@@ -41,11 +43,8 @@ def arm(a1, a2, b0, *, name='arm'):
         Input ``i`` [A]; outputs and states ``theta`` [rad], ``omega``
         [rad/s]; parameters ``a1``, ``a2``, ``b0``.
     """
-    params = {'a1': check_nonnegative('a1', a1),
-              'a2': check_nonnegative('a2', a2),
-              'b0': check_nonzero('b0', b0, ': the current would not move '
-                                  'the arm')}
-    return ct.nlsys(
+    params = apply_rules(_RULES, a1=a1, a2=a2, b0=b0)
+    return with_rules(ct.nlsys(
         _arm_update, None, inputs=['i'], outputs=['theta', 'omega'],
-        states=['theta', 'omega'], params=params, name=name)
+        states=['theta', 'omega'], params=params, name=name), _RULES)
 

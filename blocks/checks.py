@@ -8,8 +8,9 @@ a message that names the parameter and says what is allowed.
 import numpy as np
 
 __all__ = ['check_real', 'check_finite', 'check_limit', 'check_positive',
-           'check_nonnegative', 'check_nonzero', 'check_sign',
-           'positive_params', 'gain_matrix']
+           'check_nonnegative', 'check_nonzero', 'check_sign', 'check_b0',
+           'check_gain_matrix', 'check_any',
+           'gain_matrix', 'apply_rules', 'with_rules', 'check_params']
 
 
 def check_real(name, value):
@@ -66,10 +67,52 @@ def check_nonzero(name, value, why=''):
     return number
 
 
-def positive_params(**values):
-    """Check that every keyword value is positive; return them as a dict."""
-    return {name: check_positive(name, value)
-            for name, value in values.items()}
+def check_b0(name, value):
+    """The input gain b0: finite and nonzero (else the current is idle)."""
+    return check_nonzero(name, value, ': the current would not move the arm')
+
+
+def check_gain_matrix(name, value):
+    """An adaptation gain, see `gain_matrix`."""
+    return gain_matrix(value, name=name)
+
+
+def check_any(name, value):
+    """The rule for a parameter without one: numbers must be finite."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return value                   # not numeric: the block's business
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"parameter '{name}' must be finite, got {value!r}")
+    return value
+
+
+def apply_rules(rules, **values):
+    """Check each keyword value by its rule; return the checked dict."""
+    return {name: rules[name](name, value) for name, value in values.items()}
+
+
+def with_rules(block, rules):
+    """Attach the parameter rules to a block, so overrides are checked too.
+
+    python-control passes any value given at simulation time straight to
+    the update and output functions; `check_params` applies the same rules
+    as the factory did.
+    """
+    block.param_rules = dict(rules)
+    return block
+
+
+def check_params(block, params):
+    """Check the overrides in `params` that `block` has, by its rules.
+
+    Names the block does not have are ignored here (another block of the
+    loop may have them); parameters without a rule must be finite.
+    """
+    rules = getattr(block, 'param_rules', {})
+    for name in set(params) & set(block.params):
+        rules.get(name, check_any)(name, params[name])
 
 
 def check_sign(name, value):

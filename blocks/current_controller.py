@@ -3,9 +3,11 @@
 import control as ct
 import numpy as np
 
-from .checks import check_limit, positive_params
+from .checks import apply_rules, check_limit, check_positive, with_rules
 
 __all__ = ['pi_current_controller']
+
+_RULES = {'kp': check_positive, 'Ti': check_positive, 'u_max': check_limit}
 
 
 def _pi_terms(x, u, params):
@@ -68,8 +70,7 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
         Inputs ``i_ref`` and ``i`` [A]; output ``u`` [V]; state ``v03``
         [V]; parameters ``kp``, ``Ti``, ``u_max``.
     """
-    params = {**positive_params(kp=kp, Ti=Ti),
-              'u_max': check_limit('u_max', u_max)}
-    return ct.nlsys(
+    params = apply_rules(_RULES, kp=kp, Ti=Ti, u_max=u_max)
+    return with_rules(ct.nlsys(
         _pi_update, _pi_output, inputs=['i_ref', 'i'], outputs=['u'],
-        states=['v03'], params=params, name=name)
+        states=['v03'], params=params, name=name), _RULES)

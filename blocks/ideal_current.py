@@ -5,6 +5,10 @@ import control as ct
 __all__ = ['ideal_current_source']
 
 
+def _pass_through(t, x, u, params):
+    return u
+
+
 def ideal_current_source(*, name='ideal_current'):
     """Static block ``i = i_ref``: a current loop of infinite bandwidth.
 
@@ -18,5 +22,5 @@ def ideal_current_source(*, name='ideal_current'):
     NonlinearIOSystem
         Input ``i_ref`` [A]; output ``i`` [A]; no states, no parameters.
     """
-    return ct.nlsys(None, lambda t, x, u, params: u, inputs=['i_ref'],
+    return ct.nlsys(None, _pass_through, inputs=['i_ref'],
                     outputs=['i'], name=name)

@@ -4,9 +4,11 @@ import control as ct
 import numpy as np
 
 from ._interlaced import FILTER_SIGNALS
-from .checks import positive_params
+from .checks import apply_rules, check_positive, with_rules
 
 __all__ = ['kfilters']
+
+_RULES = {'k1': check_positive, 'k2': check_positive}
 
 
 def _kfilters_update(t, x, u, params):
@@ -52,8 +54,8 @@ def kfilters(k1, k2, *, name='kfilters'):
         ``n1``, ``n2``; outputs and states ``xi01, xi02, xi11, xi12, xi21,
         xi22, v01, v02``; parameters ``k1``, ``k2``.
     """
-    params = positive_params(k1=k1, k2=k2)
-    return ct.nlsys(
+    params = apply_rules(_RULES, k1=k1, k2=k2)
+    return with_rules(ct.nlsys(
         _kfilters_update, None, inputs=['theta', 'i_ref', 'n1', 'n2'],
         outputs=FILTER_SIGNALS, states=FILTER_SIGNALS, params=params,
-        name=name)
+        name=name), _RULES)

@@ -9,9 +9,19 @@ from ._interlaced import (
     error_coordinates,
     observer_p0,
 )
-from .checks import check_finite, check_nonzero, gain_matrix, positive_params
+from .adaptive_law import LAW_RULES
+from .checks import (
+    apply_rules,
+    check_b0,
+    check_nonnegative,
+    gain_matrix,
+    with_rules,
+)
 
 __all__ = ['lyapunov_monitor']
+
+_RULES = {'a1': check_nonnegative, 'a2': check_nonnegative, 'b0': check_b0,
+          **LAW_RULES}
 
 _MONITOR_INPUTS = ['theta', 'omega', 'yr', 'yr_dot', *FILTER_SIGNALS,
                    *ESTIMATE_SIGNALS]
@@ -83,13 +93,10 @@ def lyapunov_monitor(a1, a2, b0, c1, c2, k1, k2, d1, gamma_p, Gamma, *,
         (``c1*z1^2 + c2*z2^2 + |eps|^2/d1``) and ``dissipated`` (its
         integral, the state).
     """
-    params = {'a1': check_finite('a1', a1), 'a2': check_finite('a2', a2),
-              'b0': check_nonzero('b0', b0),
-              **positive_params(c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
-                                gamma_p=gamma_p)}
-    params['Gamma'] = gain_matrix(Gamma)
-    return ct.nlsys(
+    params = apply_rules(_RULES, a1=a1, a2=a2, b0=b0, c1=c1, c2=c2, k1=k1,
+                         k2=k2, d1=d1, gamma_p=gamma_p, Gamma=Gamma)
+    return with_rules(ct.nlsys(
         _monitor_update, _monitor_output, inputs=_MONITOR_INPUTS,
         outputs=['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
                  'dissipated'],
-        states=['dissipated'], params=params, name=name)
+        states=['dissipated'], params=params, name=name), _RULES)

@@ -2,9 +2,11 @@
 
 import control as ct
 
-from .checks import check_finite, check_positive
+from .checks import apply_rules, check_finite, check_positive, with_rules
 
 __all__ = ['motor']
+
+_RULES = {'a3': check_finite, 'a4': check_positive, 'a5': check_positive}
 
 
 def _motor_update(t, x, u, params):
@@ -39,8 +41,7 @@ def motor(a3, a4, a5, *, name='motor'):
         Inputs ``u`` [V] and ``omega`` [rad/s]; output and state ``i`` [A];
         parameters ``a3``, ``a4``, ``a5``.
     """
-    params = {'a3': check_finite('a3', a3), 'a4': check_positive('a4', a4),
-              'a5': check_positive('a5', a5)}
-    return ct.nlsys(
+    params = apply_rules(_RULES, a3=a3, a4=a4, a5=a5)
+    return with_rules(ct.nlsys(
         _motor_update, None, inputs=['u', 'omega'], outputs=['i'],
-        states=['i'], params=params, name=name)
+        states=['i'], params=params, name=name), _RULES)

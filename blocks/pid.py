@@ -2,9 +2,12 @@
 
 import control as ct
 
-from .checks import check_nonnegative, check_positive
+from .checks import apply_rules, check_nonnegative, check_positive, with_rules
 
 __all__ = ['pid_position_controller']
+
+_RULES = {'pid_kp': check_nonnegative, 'pid_ki': check_nonnegative,
+          'pid_kd': check_nonnegative, 'pid_tf': check_positive}
 
 
 def _pid_update(t, x, u, params):
@@ -54,10 +57,9 @@ def pid_position_controller(pid_kp, pid_ki, pid_kd, pid_tf, *, name='pid'):
         ``integral`` [rad s] and ``theta_filtered`` [rad]; parameters
         ``pid_kp, pid_ki, pid_kd, pid_tf``.
     """
-    params = {'pid_kp': check_nonnegative('pid_kp', pid_kp),
-              'pid_ki': check_nonnegative('pid_ki', pid_ki),
-              'pid_kd': check_nonnegative('pid_kd', pid_kd),
-              'pid_tf': check_positive('pid_tf', pid_tf)}
-    return ct.nlsys(
+    params = apply_rules(_RULES, pid_kp=pid_kp, pid_ki=pid_ki,
+                         pid_kd=pid_kd, pid_tf=pid_tf)
+    return with_rules(ct.nlsys(
         _pid_update, _pid_output, inputs=['yr', 'theta'], outputs=['i_ref'],
-        states=['integral', 'theta_filtered'], params=params, name=name)
+        states=['integral', 'theta_filtered'], params=params, name=name),
+        _RULES)

@@ -2,9 +2,11 @@
 
 import control as ct
 
-from .checks import positive_params
+from .checks import apply_rules, check_positive, with_rules
 
 __all__ = ['reference_model']
+
+_RULES = {'lam1': check_positive, 'lam2': check_positive}
 
 
 def _reference_update(t, x, u, params):
@@ -44,8 +46,8 @@ def reference_model(lam1, lam2, *, name='reference'):
         [rad/s], ``yr_ddot`` [rad/s^2]; states ``x1d``, ``x2d``;
         parameters ``lam1``, ``lam2``.
     """
-    params = positive_params(lam1=lam1, lam2=lam2)
-    return ct.nlsys(
+    params = apply_rules(_RULES, lam1=lam1, lam2=lam2)
+    return with_rules(ct.nlsys(
         _reference_update, _reference_output, inputs=['v'],
         outputs=['yr', 'yr_dot', 'yr_ddot'], states=['x1d', 'x2d'],
-        params=params, name=name)
+        params=params, name=name), _RULES)

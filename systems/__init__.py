@@ -17,6 +17,7 @@ from .simulation import (
     DEFAULT_TOLERANCES,
     simulate,
     takes_estimates,
+    validate_params,
 )
 from .sweep import read_csv, records_to_rows, sweep, to_dataframe, write_csv
 from .variations import (
@@ -27,12 +28,13 @@ from .variations import (
     random_variants,
 )
 
-__all__ = ['UnknownNameError', 'MEASURED_SIGNALS', 'adaptive_loop',
-           'closed_loop', 'pid_loop', 'NOMINAL_ESTIMATES', 'NOMINAL_GAINS',
-           'NOMINAL_PHYSICAL', 'NOMINAL_PLANT', 'pid_gains',
-           'plant_parameters', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
-           'simulate', 'metrics', 'move_metrics', 'split_moves',
-           'PAPER_HOLD', 'PAPER_SETPOINTS',
-           'setpoint_steps', 'takes_estimates', 'sweep', 'records_to_rows',
-           'write_csv', 'read_csv', 'to_dataframe', 'FACTORS', 'Variant',
-           'physical_variant', 'physical_grid', 'random_variants']
+__all__ = [
+    'UnknownNameError', 'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop',
+    'pid_loop', 'NOMINAL_ESTIMATES', 'NOMINAL_GAINS', 'NOMINAL_PHYSICAL',
+    'NOMINAL_PLANT', 'pid_gains', 'plant_parameters', 'DEFAULT_SOLVER',
+    'DEFAULT_TOLERANCES', 'simulate', 'validate_params', 'takes_estimates',
+    'metrics', 'move_metrics', 'split_moves', 'PAPER_HOLD',
+    'PAPER_SETPOINTS', 'setpoint_steps', 'sweep', 'records_to_rows',
+    'write_csv', 'read_csv', 'to_dataframe', 'FACTORS', 'Variant',
+    'physical_variant', 'physical_grid', 'random_variants',
+]

@@ -4,11 +4,12 @@ import control as ct
 import numpy as np
 
 import blocks
+from blocks.checks import check_params
 
 from .errors import UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
-__all__ = ['simulate', 'takes_estimates', 'DEFAULT_SOLVER',
+__all__ = ['simulate', 'validate_params', 'takes_estimates', 'DEFAULT_SOLVER',
            'DEFAULT_TOLERANCES']
 
 #: LSODA switches to a stiff (BDF) method when the motor's 5 ms armature
@@ -28,6 +29,34 @@ def _law_state_offset(loop):
         if list(block.state_labels) == blocks.ESTIMATE_SIGNALS:
             return offset
     return None
+
+
+def validate_params(loop, params):
+    """Check parameter overrides for `loop` as its blocks' factories would.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        The loop the overrides are for.
+    params : dict
+        Parameter name to value.
+
+    Raises
+    ------
+    UnknownNameError
+        For a name that no block of the loop has (python-control would
+        ignore it silently), listing the valid ones.
+    ValueError, TypeError
+        For a value that breaks the rule of a block that has the name
+        (e.g. a gain that is not positive, ``Gamma`` not symmetric positive
+        definite, ``b0 == 0``, anything not finite), naming the parameter.
+    """
+    unknown = sorted(set(params) - set(loop.params))
+    if unknown:
+        raise UnknownNameError(f"parameter of loop '{loop.name}'", unknown,
+                               loop.params)
+    for block in loop.syslist:
+        check_params(block, params)
 
 
 def takes_estimates(loop):
@@ -104,25 +133,26 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     UnknownNameError
         For a name in `params`, `estimates` or `initial_state` that the
         loop does not have (python-control would ignore it silently).
-    ValueError
-        For estimates given to a loop without an adaptive law, or time
-        points and set-points of the wrong shape.
+    ValueError, TypeError
+        For a parameter value its block refuses (see `validate_params`),
+        estimates given to a loop without an adaptive law, or time points
+        and set-points of the wrong shape or not finite.
     """
     timepts = np.asarray(timepts, dtype=float)
-    if timepts.ndim != 1 or timepts.size < 2 or np.any(np.diff(timepts) <= 0):
+    if timepts.ndim != 1 or timepts.size < 2 or not np.all(
+            np.isfinite(timepts)) or np.any(np.diff(timepts) <= 0):
         raise ValueError("timepts must be a 1-D array of at least two "
-                         "strictly increasing times")
+                         "finite, strictly increasing times")
     v = np.broadcast_to(np.asarray(v, dtype=float), timepts.shape) \
         if np.ndim(v) == 0 else np.asarray(v, dtype=float)
     if v.shape != timepts.shape:
         raise ValueError(f"v must be a scalar or have one value per time "
                          f"point ({timepts.size}), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("v must be finite (no NaN or infinite set-points)")
 
     params = dict(params or {})
-    unknown = sorted(set(params) - set(loop.params))
-    if unknown:
-        raise UnknownNameError(f"parameter of loop '{loop.name}'", unknown,
-                               loop.params)
+    validate_params(loop, params)
     x0 = _initial_state(loop, estimates, initial_state)
     kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
     return ct.input_output_response(

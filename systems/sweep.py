@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import UnknownNameError
 from .metrics import metrics
-from .simulation import simulate, takes_estimates
+from .simulation import simulate, takes_estimates, validate_params
 
 __all__ = ['sweep', 'records_to_rows', 'write_csv', 'read_csv',
            'to_dataframe']
@@ -85,15 +85,22 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
     UnknownNameError
         Before any run, for a variant naming a parameter that a loop does
         not have.
+    ValueError, TypeError
+        Before any run, for a variant value that a block refuses (see
+        `validate_params`).
     """
     loops, variants = dict(loops), list(variants)
     for name, loop in loops.items():
         for index, variant in enumerate(variants):
-            unknown = sorted(set(variant) - set(loop.params))
-            if unknown:
+            try:
+                validate_params(loop, variant)
+            except UnknownNameError as error:
                 raise UnknownNameError(
                     f"parameter in variant {index} for loop '{name}'",
-                    unknown, loop.params)
+                    error.unknown, loop.params) from None
+            except (ValueError, TypeError) as error:
+                raise type(error)(f"variant {index} for loop '{name}': "
+                                  f"{error}") from None
     timepts = np.asarray(timepts, dtype=float)
     measure_bytes = cloudpickle.dumps(
         metrics if measure is None else measure)

@@ -320,3 +320,46 @@ def test_sensor_hook_rewires_the_controller_to_the_measurement():
     # The PID nulls the measured error: the true angle ends off by the bias.
     assert resp.outputs['theta_meas'][-1] == pytest.approx(1.0, abs=1e-5)
     assert resp.outputs['theta'][-1] == pytest.approx(0.9, abs=1e-5)
+
+
+@pytest.mark.parametrize('override, culprit, error', [
+    ({'kp': -1.0}, 'kp', ValueError),
+    ({'c2': 0.0}, 'c2', ValueError),
+    ({'k1': float('inf')}, 'k1', ValueError),
+    ({'Gamma': np.diag([1.0, -1.0, 1.0])}, 'Gamma', ValueError),
+    ({'Gamma': np.ones((2, 2))}, 'Gamma', ValueError),
+    ({'sign_b0': 0.3}, 'sign_b0', ValueError),
+    ({'b0': 0.0}, 'b0', ValueError),
+    ({'a4': float('nan')}, 'a4', ValueError),
+    ({'lam1': 'fast'}, 'lam1', TypeError),
+    ({'u_max': -24.0}, 'u_max', ValueError),
+])
+def test_overrides_are_checked_by_the_blocks_rules(override, culprit,
+                                                    error):
+    """python-control would pass these values on to the solver."""
+    with pytest.raises(error, match=f"'{culprit}'"):
+        simulate(systems.adaptive_loop(), TIMEPTS, 1.0, params=override)
+
+
+@pytest.mark.parametrize('override', [
+    {'Gamma': 2.0}, {'Gamma': [1.0, 2.0, 3.0]}, {'u_max': np.inf},
+    {'sign_b0': -1}, {'a1': 0.0}])
+def test_valid_overrides_in_every_accepted_form_pass(override):
+    systems.validate_params(systems.adaptive_loop(), override)
+
+
+def test_a_users_block_parameter_must_be_finite():
+    block = ct.nlsys(None, lambda t, x, u, p: [p['gain'] * u[0]],
+                     inputs=['theta'], outputs=['i_ref'],
+                     params={'gain': -3.0}, name='mine')
+    loop = systems.closed_loop(block)
+    systems.validate_params(loop, {'gain': -5.0})     # sign: its business
+    with pytest.raises(ValueError, match="'gain'"):
+        systems.validate_params(loop, {'gain': float('nan')})
+
+
+def test_non_finite_time_points_or_setpoints_raise():
+    with pytest.raises(ValueError, match='finite'):
+        simulate(systems.pid_loop(), [0.0, np.nan, 1.0], 1.0)
+    with pytest.raises(ValueError, match='finite'):
+        simulate(systems.pid_loop(), TIMEPTS, np.full(TIMEPTS.shape, np.inf))

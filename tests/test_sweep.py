@@ -3,6 +3,7 @@
 import pickle
 from concurrent.futures import ProcessPoolExecutor
 
+import control as ct
 import numpy as np
 import pytest
 
@@ -17,7 +18,6 @@ LOOPS = {'pid': systems.pid_loop(),
 @pytest.fixture(scope='module')
 def variants():
     return [systems.physical_variant(payload=2), {'kp': 30.0},
-            {'pid_tf': 0.0},            # 0/0 in the PID filter: fails
             systems.physical_variant(friction=3)]
 
 
@@ -43,13 +43,23 @@ def test_records_equal_separate_runs(pid_records, variants):
     assert pid_records[0]['metrics'] == systems.metrics(resp)
 
 
-def test_a_failed_variant_is_recorded_and_the_others_run(pid_records):
-    failed = pid_records[2]
-    assert failed['ok'] is False and failed['metrics'] is None
-    # NaN signals never settle in python-control's output sweeps, which
-    # then report an algebraic loop: misleading, but an error, recorded.
-    assert failed['error'].startswith('RuntimeError: ')
-    assert all(r['ok'] for k, r in enumerate(pid_records) if k != 2)
+def _fragile_output(t, x, u, params):
+    if params['fragile'] > 0 and t > 0.5:
+        raise ArithmeticError('the controller gave up')
+    return [5.0 * (u[0] - u[1])]
+
+
+def test_a_failed_variant_is_recorded_and_the_others_run():
+    fragile = ct.nlsys(None, _fragile_output, inputs=['yr', 'theta'],
+                       outputs=['i_ref'], params={'fragile': 0.0},
+                       name='fragile')
+    records = sweep({'fragile': systems.closed_loop(fragile)},
+                    [{}, {'fragile': 1.0}, {'kp': 30.0}], TIMEPTS, V,
+                    progress=False)
+    assert [r['ok'] for r in records] == [True, False, True]
+    failed = records[1]
+    assert failed['metrics'] is None
+    assert failed['error'] == 'ArithmeticError: the controller gave up'
 
 
 def test_unknown_names_are_refused_before_any_run():
@@ -117,7 +127,7 @@ def test_dataframe_needs_pandas_and_says_so(pid_records):
             systems.to_dataframe(pid_records)
     else:
         frame = systems.to_dataframe(pid_records)
-        assert list(frame['loop']) == ['pid'] * 4
+        assert list(frame['loop']) == ['pid'] * 3
 
 
 def test_physical_variant_scales_the_physical_quantities():
@@ -166,3 +176,8 @@ def test_random_variants_are_seeded_and_within_range():
         assert 0.7 <= variant.factors['resistance'] <= 1.3
     with pytest.raises(ValueError, match="'payload'"):
         systems.random_variants(2, payload=(3, 1))
+
+
+def test_invalid_values_are_refused_before_any_run():
+    with pytest.raises(ValueError, match="variant 1 .*'kp'"):
+        sweep(LOOPS, [{}, {'kp': 0.0}], TIMEPTS, V, progress=False)
