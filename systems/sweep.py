@@ -3,6 +3,7 @@
 import csv
 import json
 import pickle
+from concurrent.futures import as_completed
 
 import cloudpickle
 import numpy as np
@@ -16,19 +17,15 @@ __all__ = ['sweep', 'records_to_rows', 'write_csv', 'read_csv',
 
 
 def _run_one(payload):
-    """Simulate one (loop, variant) and return its record (in a worker).
-
-    The loop travels cloudpickled: python-control's interconnected systems
-    hold closures that the standard pickle refuses.
-    """
-    loop_bytes, measure_bytes, name, variant, timepts, v, kwargs = payload
-    record = {'loop': name, 'label': getattr(variant, 'label', None),
+    """Simulate one (loop, variant) and return its record."""
+    loop, measure, name, index, variant, timepts, v, kwargs = payload
+    record = {'loop': name, 'index': index,
+              'label': getattr(variant, 'label', None),
               'params': dict(variant), 'ok': False, 'error': None,
               'metrics': None}
     try:
-        resp = simulate(pickle.loads(loop_bytes), timepts, v,
-                        params=dict(variant), **kwargs)
-        record['metrics'] = pickle.loads(measure_bytes)(resp)
+        resp = simulate(loop, timepts, v, params=dict(variant), **kwargs)
+        record['metrics'] = measure(resp)
         record['ok'] = True
     except Exception as error:      # recorded: one failure stops no other
         record['error'] = f"{type(error).__name__}: {error}"
@@ -42,8 +39,49 @@ def _progress_bar(total, enabled):
     return tqdm(total=total, desc='sweep', unit='run')
 
 
+def _run_shipped(shipped):
+    """`_run_one` in a worker, on a payload that travelled cloudpickled.
+
+    python-control's interconnected systems hold closures that the
+    standard pickle (what process pools use) refuses.
+    """
+    return _run_one(pickle.loads(shipped))
+
+
+def _jsonable(value):
+    """Parameters and metrics as JSON types (arrays as nested lists)."""
+    if isinstance(value, dict):
+        return {key: _jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return np.asarray(value, dtype=float).tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _read_record_file(path):
+    """Finished records of a record file, by (loop, index).
+
+    A last line cut short by an interruption is ignored: that run is
+    simply missing and runs again.
+    """
+    done = {}
+    try:
+        with open(path) as file:
+            lines = file.read().splitlines()
+    except FileNotFoundError:
+        return done
+    for line in lines:
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        done[(record['loop'], record['index'])] = record
+    return done
+
+
 def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
-          progress=True, measure=None, **simulate_kwargs):
+          progress=True, measure=None, record_file=None, **simulate_kwargs):
     """Simulate every loop on every variant and record the metrics.
 
     Parameters
@@ -64,6 +102,13 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         the same either way.
     progress : bool, optional
         Show a progress bar (tqdm; in notebooks too).
+    record_file : str or path, optional
+        A JSON-lines file to which each record is appended as soon as its
+        run finishes, so that an interrupted sweep (Ctrl-C, a killed
+        worker) keeps what it finished.  Records already in the file are
+        not run again: rerunning the same sweep resumes it.  A record in
+        the file for the same loop and variant index but other parameters
+        is an error (the file belongs to another study).
     measure : callable, optional
         Maps a response to the record's ``metrics`` dict; `metrics` by
         default.  It runs where the simulation runs, so only
@@ -76,7 +121,8 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
     -------
     list of dict
         One record per (loop, variant), loops outermost, in the given
-        order: ``loop`` (name), ``label``, ``params``, ``ok``, ``error``
+        order: ``loop`` (name), ``index`` (of the variant), ``label``,
+        ``params``, ``ok``, ``error``
         (None or the message of the exception the run raised) and
         ``metrics`` (the dict of `measure`, None if the run failed).
 
@@ -102,36 +148,52 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
                 raise type(error)(f"variant {index} for loop '{name}': "
                                   f"{error}") from None
     timepts = np.asarray(timepts, dtype=float)
-    measure_bytes = cloudpickle.dumps(
-        metrics if measure is None else measure)
+    measure = metrics if measure is None else measure
     payloads = []
     for name, loop in loops.items():
         kwargs = dict(simulate_kwargs)
         if estimates is not None and takes_estimates(loop):
             kwargs['estimates'] = estimates
-        loop_bytes = cloudpickle.dumps(loop)
-        payloads += [(loop_bytes, measure_bytes, name, variant, timepts, v,
+        payloads += [(loop, measure, name, index, variant, timepts, v,
                       kwargs)
-                     for variant in variants]
+                     for index, variant in enumerate(variants)]
 
-    bar = _progress_bar(len(payloads), progress)
-    records = []
+    records = {}
+    if record_file is not None:
+        for key, record in _read_record_file(record_file).items():
+            name, index = key
+            if name not in loops or index >= len(variants):
+                continue
+            if record['params'] != _jsonable(dict(variants[index])):
+                raise ValueError(
+                    f"record file {record_file} holds variant {index} of "
+                    f"loop '{name}' with other parameters: it belongs to "
+                    "another study")
+            records[key] = {**record, 'params': dict(variants[index])}
+    missing = [p for p in payloads if (p[2], p[3]) not in records]
+
+    def finish(record):
+        records[(record['loop'], record['index'])] = record
+        if record_file is not None:
+            with open(record_file, 'a') as file:
+                file.write(json.dumps(_jsonable(record)) + '\n')
+        if bar is not None:
+            bar.update()
+
+    bar = _progress_bar(len(missing), progress)
     try:
         if executor is None:
-            for payload in payloads:
-                records.append(_run_one(payload))
-                if bar is not None:
-                    bar.update()
+            for payload in missing:
+                finish(_run_one(payload))
         else:
-            futures = [executor.submit(_run_one, p) for p in payloads]
-            for future in futures:
-                records.append(future.result())
-                if bar is not None:
-                    bar.update()
+            futures = [executor.submit(_run_shipped, cloudpickle.dumps(p))
+                       for p in missing]
+            for future in as_completed(futures):
+                finish(future.result())
     finally:
         if bar is not None:
             bar.close()
-    return records
+    return [records[(p[2], p[3])] for p in payloads]
 
 
 def records_to_rows(records):

@@ -34,8 +34,9 @@ def test_one_record_per_loop_and_variant_in_order(variants):
     assert records[0]['label'] == 'payload x2'
     assert records[1]['label'] is None
     for record in records:
-        assert set(record) == {'loop', 'label', 'params', 'ok', 'error',
-                               'metrics'}
+        assert set(record) == {'loop', 'index', 'label', 'params', 'ok',
+                               'error', 'metrics'}
+    assert [r['index'] for r in records] == [0, 1, 0, 1]
 
 
 def test_records_equal_separate_runs(pid_records, variants):
@@ -181,3 +182,77 @@ def test_random_variants_are_seeded_and_within_range():
 def test_invalid_values_are_refused_before_any_run():
     with pytest.raises(ValueError, match="variant 1 .*'kp'"):
         sweep(LOOPS, [{}, {'kp': 0.0}], TIMEPTS, V, progress=False)
+
+
+class Counting:
+    """A measure that counts its calls and can interrupt one of them."""
+
+    def __init__(self, interrupt_at=None):
+        self.calls, self.interrupt_at = 0, interrupt_at
+
+    def __call__(self, resp):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt      # as Ctrl-C would, mid-sweep
+        return {'final_theta': float(resp.outputs['theta'][-1])}
+
+
+RESUME_VARIANTS = [{'kp': 20.0}, {'kp': 25.0}, {'kp': 30.0}]
+
+
+def test_an_interrupted_sweep_resumes_from_its_record_file(tmp_path):
+    path = tmp_path / 'records.jsonl'
+    loops = {'pid': LOOPS['pid']}
+    interrupted = Counting(interrupt_at=2)
+    with pytest.raises(KeyboardInterrupt):
+        sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+              measure=interrupted, record_file=path)
+    assert len(path.read_text().splitlines()) == 1      # the finished one
+
+    resumed = Counting()
+    records = sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+                    measure=resumed, record_file=path)
+    assert resumed.calls == 2                    # only what was missing
+    assert [r['params'] for r in records] == RESUME_VARIANTS
+    assert all(r['ok'] for r in records)
+
+    again = Counting()
+    assert sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+                 measure=again, record_file=path) == records
+    assert again.calls == 0
+
+    fresh = sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+                  measure=Counting())
+    assert [r['metrics'] for r in fresh] == [r['metrics'] for r in records]
+
+
+def test_a_line_cut_short_by_an_interruption_runs_again(tmp_path):
+    path = tmp_path / 'records.jsonl'
+    loops = {'pid': LOOPS['pid']}
+    sweep(loops, RESUME_VARIANTS[:2], TIMEPTS, V, progress=False,
+          measure=Counting(), record_file=path)
+    lines = path.read_text().splitlines()
+    path.write_text(lines[0] + '\n' + lines[1][:20])
+    counting = Counting()
+    sweep(loops, RESUME_VARIANTS[:2], TIMEPTS, V, progress=False,
+          measure=counting, record_file=path)
+    assert counting.calls == 1
+
+
+def test_a_record_file_of_another_study_is_refused(tmp_path):
+    path = tmp_path / 'records.jsonl'
+    loops = {'pid': LOOPS['pid']}
+    sweep(loops, RESUME_VARIANTS[:1], TIMEPTS, V, progress=False,
+          measure=Counting(), record_file=path)
+    with pytest.raises(ValueError, match='another study'):
+        sweep(loops, [{'kp': 99.0}], TIMEPTS, V, progress=False,
+              measure=Counting(), record_file=path)
+
+
+def test_records_are_written_as_they_finish_with_an_executor(tmp_path):
+    path = tmp_path / 'records.jsonl'
+    with ProcessPoolExecutor(max_workers=2) as executor:
+        records = sweep({'pid': LOOPS['pid']}, RESUME_VARIANTS, TIMEPTS, V,
+                        progress=False, executor=executor, record_file=path)
+    assert len(path.read_text().splitlines()) == 3
+    assert [r['index'] for r in records] == [0, 1, 2]
