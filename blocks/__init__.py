@@ -13,6 +13,7 @@ from ._interlaced import (
                           observer_p0,
 )
 from .adaptive_law import adaptive_law
+from .angle_sensor import angle_sensor
 from .arm import arm
 from .current_controller import pi_current_controller
 from .ideal_current import ideal_current_source
@@ -22,7 +23,8 @@ from .motor import motor
 from .pid import pid_position_controller
 from .reference_model import reference_model
 
-__all__ = ['adaptive_law', 'arm', 'ideal_current_source', 'kfilters',
+__all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
+           'kfilters',
            'lyapunov_monitor', 'motor', 'pi_current_controller',
            'pid_position_controller', 'reference_model',
            'ESTIMATE_SIGNALS', 'FILTER_SIGNALS', 'REFERENCE_SIGNALS',

@@ -3,9 +3,11 @@
 import control as ct
 import numpy as np
 
-from .checks import check_nonnegative, check_positive
+from .checks import apply_rules, check_nonnegative, check_positive, with_rules
 
 __all__ = ['angle_sensor']
+
+_RULES = {'noise_std': check_nonnegative, 'quantization': check_nonnegative}
 
 
 def _check_seed(seed):
@@ -107,26 +109,23 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
     ValueError
         For a negative `noise_std`, `quantization` or `seed`, a
         non-positive `bandwidth` or `duration`, or a `duration` shorter
-        than ``1/bandwidth``.  Overrides of `noise_std` or `quantization`
-        given at simulation time are checked when the solver first
-        evaluates the block.
+        than ``1/bandwidth``.  The same rules apply to overrides of
+        `noise_std` and `quantization` given to ``systems.simulate``.
     """
-    params = {'noise_std': check_nonnegative('noise_std', noise_std),
-              'quantization': check_nonnegative('quantization',
-                                                quantization)}
+    params = apply_rules(_RULES, noise_std=noise_std,
+                         quantization=quantization)
     frequencies, amplitudes, phases = _noise_shape(
         check_positive('bandwidth', bandwidth),
         check_positive('duration', duration), _check_seed(seed))
 
     def output(t, x, u, params):
-        # Overrides at simulation time bypass the checks above.
-        noise_std = check_nonnegative('noise_std', params['noise_std'])
-        step = check_nonnegative('quantization', params['quantization'])
+        noise_std, step = params['noise_std'], params['quantization']
         theta = u[0]
         if noise_std > 0:
             theta = theta + noise_std * (
                 amplitudes @ np.cos(frequencies * t + phases))
         return [_quantized(theta, step)]
 
-    return ct.nlsys(None, output, inputs=['theta'], outputs=['theta_meas'],
-                    params=params, name=name)
+    return with_rules(ct.nlsys(
+        None, output, inputs=['theta'], outputs=['theta_meas'],
+        params=params, name=name), _RULES)

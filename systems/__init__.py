@@ -1,5 +1,6 @@
 """Closed loops, parameter sets, simulation and metrics for the arm."""
 
+from .disturbances import payload_change, simulate_with_change
 from .errors import UnknownNameError
 from .loops import MEASURED_SIGNALS, adaptive_loop, closed_loop, pid_loop
 from .metrics import metrics, move_metrics, split_moves
@@ -37,4 +38,5 @@ __all__ = [
     'PAPER_SETPOINTS', 'setpoint_steps', 'sweep', 'records_to_rows',
     'write_csv', 'read_csv', 'to_dataframe', 'FACTORS', 'Variant',
     'physical_variant', 'physical_grid', 'random_variants',
+    'payload_change', 'simulate_with_change',
 ]
