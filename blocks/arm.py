@@ -3,11 +3,19 @@
 import control as ct
 import numpy as np
 
-from .checks import apply_rules, check_b0, check_nonnegative, with_rules
+from .checks import (
+    apply_rules,
+    check_b0,
+    check_nonnegative,
+    with_bounds,
+    with_rules,
+)
 
 __all__ = ['arm']
 
 _RULES = {'a1': check_nonnegative, 'a2': check_nonnegative, 'b0': check_b0}
+#: 16 turns and 10,000 rpm: a single-link arm past these has run away.
+_BOUNDS = {'theta': 100.0, 'omega': 1e3}
 
 
 def _arm_update(t, x, u, params):
@@ -44,7 +52,8 @@ def arm(a1, a2, b0, *, name='arm'):
         [rad/s]; parameters ``a1``, ``a2``, ``b0``.
     """
     params = apply_rules(_RULES, a1=a1, a2=a2, b0=b0)
-    return with_rules(ct.nlsys(
+    block = ct.nlsys(
         _arm_update, None, inputs=['i'], outputs=['theta', 'omega'],
-        states=['theta', 'omega'], params=params, name=name), _RULES)
+        states=['theta', 'omega'], params=params, name=name)
+    return with_bounds(with_rules(block, _RULES), _BOUNDS)
 

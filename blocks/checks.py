@@ -10,7 +10,8 @@ import numpy as np
 __all__ = ['check_real', 'check_finite', 'check_limit', 'check_positive',
            'check_nonnegative', 'check_nonzero', 'check_sign', 'check_b0',
            'check_gain_matrix', 'check_any',
-           'gain_matrix', 'apply_rules', 'with_rules', 'check_params']
+           'gain_matrix', 'apply_rules', 'with_rules', 'with_bounds',
+           'check_params']
 
 
 def check_real(name, value):
@@ -101,6 +102,17 @@ def with_rules(block, rules):
     as the factory did.
     """
     block.param_rules = dict(rules)
+    return block
+
+
+def with_bounds(block, bounds):
+    """Attach the magnitudes past which a block's states are meaningless.
+
+    A simulation whose state passes such a bound has diverged (see
+    `systems.simulate`); the bounds are far beyond any physical operation,
+    so that they never stop a meaningful run.
+    """
+    block.state_bounds = dict(bounds)
     return block
 
 

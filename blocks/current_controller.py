@@ -3,11 +3,19 @@
 import control as ct
 import numpy as np
 
-from .checks import apply_rules, check_limit, check_positive, with_rules
+from .checks import (
+    apply_rules,
+    check_limit,
+    check_positive,
+    with_bounds,
+    with_rules,
+)
 
 __all__ = ['pi_current_controller']
 
 _RULES = {'kp': check_positive, 'Ti': check_positive, 'u_max': check_limit}
+#: Ten kilovolts of integrated voltage: no drive of this arm gets there.
+_BOUNDS = {'v03': 1e4}
 
 
 def _pi_terms(x, u, params):
@@ -71,6 +79,7 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
         [V]; parameters ``kp``, ``Ti``, ``u_max``.
     """
     params = apply_rules(_RULES, kp=kp, Ti=Ti, u_max=u_max)
-    return with_rules(ct.nlsys(
+    block = ct.nlsys(
         _pi_update, _pi_output, inputs=['i_ref', 'i'], outputs=['u'],
-        states=['v03'], params=params, name=name), _RULES)
+        states=['v03'], params=params, name=name)
+    return with_bounds(with_rules(block, _RULES), _BOUNDS)

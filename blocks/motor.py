@@ -2,11 +2,19 @@
 
 import control as ct
 
-from .checks import apply_rules, check_finite, check_positive, with_rules
+from .checks import (
+    apply_rules,
+    check_finite,
+    check_positive,
+    with_bounds,
+    with_rules,
+)
 
 __all__ = ['motor']
 
 _RULES = {'a3': check_finite, 'a4': check_positive, 'a5': check_positive}
+#: A kiloampere: a hundred times the stall current of a 48 V drive.
+_BOUNDS = {'i': 1e3}
 
 
 def _motor_update(t, x, u, params):
@@ -42,6 +50,7 @@ def motor(a3, a4, a5, *, name='motor'):
         parameters ``a3``, ``a4``, ``a5``.
     """
     params = apply_rules(_RULES, a3=a3, a4=a4, a5=a5)
-    return with_rules(ct.nlsys(
+    block = ct.nlsys(
         _motor_update, None, inputs=['u', 'omega'], outputs=['i'],
-        states=['i'], params=params, name=name), _RULES)
+        states=['i'], params=params, name=name)
+    return with_bounds(with_rules(block, _RULES), _BOUNDS)

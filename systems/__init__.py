@@ -1,7 +1,7 @@
 """Closed loops, parameter sets, simulation and metrics for the arm."""
 
 from .disturbances import payload_change, simulate_with_change
-from .errors import UnknownNameError
+from .errors import DivergenceError, SimulationError, UnknownNameError
 from .loops import MEASURED_SIGNALS, adaptive_loop, closed_loop, pid_loop
 from .metrics import metrics, move_metrics, split_moves
 from .parameters import (
@@ -30,13 +30,14 @@ from .variations import (
 )
 
 __all__ = [
-    'UnknownNameError', 'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop',
-    'pid_loop', 'NOMINAL_ESTIMATES', 'NOMINAL_GAINS', 'NOMINAL_PHYSICAL',
-    'NOMINAL_PLANT', 'pid_gains', 'plant_parameters', 'DEFAULT_SOLVER',
-    'DEFAULT_TOLERANCES', 'simulate', 'validate_params', 'takes_estimates',
-    'metrics', 'move_metrics', 'split_moves', 'PAPER_HOLD',
-    'PAPER_SETPOINTS', 'setpoint_steps', 'sweep', 'records_to_rows',
-    'write_csv', 'read_csv', 'to_dataframe', 'FACTORS', 'Variant',
-    'physical_variant', 'physical_grid', 'random_variants',
-    'payload_change', 'simulate_with_change',
+    'UnknownNameError', 'SimulationError', 'DivergenceError',
+    'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop', 'pid_loop',
+    'NOMINAL_ESTIMATES', 'NOMINAL_GAINS', 'NOMINAL_PHYSICAL', 'NOMINAL_PLANT',
+    'pid_gains', 'plant_parameters', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
+    'simulate', 'validate_params', 'takes_estimates', 'metrics',
+    'move_metrics', 'split_moves', 'PAPER_HOLD', 'PAPER_SETPOINTS',
+    'setpoint_steps', 'sweep', 'records_to_rows', 'write_csv', 'read_csv',
+    'to_dataframe', 'FACTORS', 'Variant', 'physical_variant',
+    'physical_grid', 'random_variants', 'payload_change',
+    'simulate_with_change',
 ]

@@ -1,6 +1,6 @@
 """Errors raised by the toolbox where python-control would stay silent."""
 
-__all__ = ['UnknownNameError']
+__all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError']
 
 
 class UnknownNameError(KeyError):
@@ -18,3 +18,12 @@ class UnknownNameError(KeyError):
 
     def __str__(self):
         return self.message
+
+
+class SimulationError(RuntimeError):
+    """A simulation that could not be completed; the message says why."""
+
+
+class DivergenceError(SimulationError):
+    """A simulation whose states ran past physically meaningful bounds,
+    became non-finite, or stopped advancing in time."""

@@ -6,10 +6,11 @@ import numpy as np
 import blocks
 from blocks.checks import check_params
 
-from .errors import UnknownNameError
+from .errors import DivergenceError, SimulationError, UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
-__all__ = ['simulate', 'validate_params', 'takes_estimates', 'DEFAULT_SOLVER',
+__all__ = ['simulate', 'validate_params', 'takes_estimates',
+           'DEFAULT_STEP_BUDGET', 'DEFAULT_SOLVER',
            'DEFAULT_TOLERANCES']
 
 #: LSODA switches to a stiff (BDF) method when the motor's 5 ms armature
@@ -21,6 +22,80 @@ DEFAULT_SOLVER = 'LSODA'
 DEFAULT_TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 
 _ESTIMATE_KEYS = ('a1', 'a2', 'b0', 'p')
+
+#: Bound of the states whose block declares none (filters, estimates, a
+#: user's blocks): far beyond any meaningful value.
+GENERIC_STATE_BOUND = 1e9
+
+#: Every `STALL_STEPS` solver steps the guard projects, at the average
+#: step size of those steps, how many steps the whole run would take.
+#: Past the step budget in `STALL_WINDOWS` windows in a row, the step size
+#: has collapsed and the run is stopped (a step of the set-point shrinks
+#: the steps for a few hundred only).
+STALL_STEPS = 500
+STALL_WINDOWS = 4
+
+#: Default step budget of `simulate`: minutes of computing.  Measured
+#: here: the paper scenario takes 3,500 steps, a light arm oscillating
+#: 12,000, an encoder-quantized angle 11,000 per simulated second.
+DEFAULT_STEP_BUDGET = 200_000
+
+_LIKELY_CAUSES = (
+    "Likely causes: the wrong sign_b0, gains far outside sane ranges, a "
+    "current loop too slow for the adaptive law (kp), or initial "
+    "estimates far from the plant.")
+
+
+class _DivergenceGuard:
+    """A per-step check of the solver's state, run as a solve_ivp event.
+
+    solve_ivp evaluates its event functions once after every step (and
+    within a step only to locate a sign change, which this one never
+    has), so raising from here stops a diverging run at the step where it
+    left the bounds, instead of letting a stiff solver grind for minutes.
+    """
+
+    terminal = False
+
+    def __init__(self, loop, t0, tf, state_bounds, step_budget):
+        bounds = np.full(loop.nstates, GENERIC_STATE_BOUND)
+        for block, offset in zip(loop.syslist, loop.state_offset,
+                                 strict=True):
+            for state, bound in getattr(block, 'state_bounds', {}).items():
+                bounds[offset + block.state_labels.index(state)] = bound
+        unknown = sorted(set(state_bounds) - set(loop.state_labels))
+        if unknown:
+            raise UnknownNameError('state', unknown, loop.state_labels)
+        for label, bound in state_bounds.items():
+            bounds[loop.state_labels.index(label)] = bound
+        self.bounds, self.labels = bounds, loop.state_labels
+        self.tf, self.steps, self.slow_windows = tf, 0, 0
+        self.budget = step_budget
+        self.mark = (0, t0)
+
+    def __call__(self, t, x):
+        outside = ~(np.abs(x) <= self.bounds)      # NaN is outside too
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise DivergenceError(
+                f"simulation diverged at t = {t:.4g} s: state "
+                f"'{self.labels[k]}' reached {x[k]:.3g} (bound "
+                f"{self.bounds[k]:.3g}). {_LIKELY_CAUSES}")
+        self.steps += 1
+        mark_steps, mark_t = self.mark
+        if self.steps - mark_steps >= STALL_STEPS:
+            step = (t - mark_t) / (self.steps - mark_steps)
+            slow = self.steps + (self.tf - t) / step > self.budget
+            self.slow_windows = self.slow_windows + 1 if slow else 0
+            if self.slow_windows >= STALL_WINDOWS:
+                raise DivergenceError(
+                    f"simulation stalled at t = {t:.4g} s: the solver's "
+                    f"steps shrank to {step:.2g} s on average, too small to "
+                    f"reach t = {self.tf:.4g} s within the step budget of "
+                    f"{self.budget:.3g} steps (raise step_budget for a run "
+                    f"that is slow on purpose). {_LIKELY_CAUSES}")
+            self.mark = (self.steps, t)
+        return 1.0
 
 
 def _law_state_offset(loop):
@@ -93,7 +168,8 @@ def _initial_state(loop, estimates, initial_state):
 
 
 def simulate(loop, timepts, v, *, params=None, estimates=None,
-             initial_state=None, solve_ivp_method=DEFAULT_SOLVER,
+             initial_state=None, state_bounds=None,
+             step_budget=DEFAULT_STEP_BUDGET, solve_ivp_method=DEFAULT_SOLVER,
              solve_ivp_kwargs=None):
     """Simulate a closed loop over `timepts` for a set-point `v`.
 
@@ -116,6 +192,16 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     initial_state : dict, optional
         Initial values by the loop's state labels (e.g. ``'arm_theta'``);
         all other states start at zero.
+    state_bounds : dict, optional
+        Bounds by state label overriding the blocks' own (the arm's 100 rad
+        and 1000 rad/s, the motor's 1000 A, the PI integrator's 10 kV;
+        `GENERIC_STATE_BOUND` for the others).  A state past its bound, a
+        non-finite state or a stalled solver ends the run with
+        `DivergenceError`.
+    step_budget : int, optional
+        Most solver steps the run may take: a run whose steps shrink so
+        far that it would need more (a step-size collapse) stops with
+        `DivergenceError`.
     solve_ivp_method : str, optional
         Method of `scipy.integrate.solve_ivp`; LSODA copes with the stiff
         motor.
@@ -131,8 +217,15 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     Raises
     ------
     UnknownNameError
-        For a name in `params`, `estimates` or `initial_state` that the
-        loop does not have (python-control would ignore it silently).
+        For a name in `params`, `estimates`, `initial_state` or
+        `state_bounds` that the loop does not have (python-control would
+        ignore it silently).
+    DivergenceError
+        When the run diverges (see `state_bounds`): at the step where it
+        happens, with the time, the state and the likely causes.
+    SimulationError
+        When the solver fails, with its message, or an output is not
+        finite.
     ValueError, TypeError
         For a parameter value its block refuses (see `validate_params`),
         estimates given to a loop without an adaptive law, or time points
@@ -155,6 +248,37 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     validate_params(loop, params)
     x0 = _initial_state(loop, estimates, initial_state)
     kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
-    return ct.input_output_response(
-        loop, timepts, v, x0, params=params, t_eval=timepts,
-        solve_ivp_method=solve_ivp_method, solve_ivp_kwargs=kwargs)
+    guard = _DivergenceGuard(loop, timepts[0], timepts[-1],
+                             dict(state_bounds or {}), step_budget)
+    user_events = kwargs.get('events', [])
+    kwargs['events'] = [guard, *(user_events if isinstance(
+        user_events, list | tuple) else [user_events])]
+    try:
+        resp = ct.input_output_response(
+            loop, timepts, v, x0, params=params, t_eval=timepts,
+            solve_ivp_method=solve_ivp_method, solve_ivp_kwargs=kwargs)
+    except DivergenceError:
+        raise
+    except RuntimeError as error:
+        # python-control says 'solve_ivp failed: <the solver's message>',
+        # or 'algebraic loop detected', also when a signal is NaN (which
+        # its fixed-point sweep over the blocks' outputs never settles).
+        reason = str(error)
+        if 'algebraic loop' in reason:
+            reason = ("no consistent signals: an algebraic loop, or a "
+                      "signal that became non-finite (NaN)")
+        raise SimulationError(
+            f"simulation of '{loop.name}' failed: {reason}. "
+            f"{_LIKELY_CAUSES}") from error
+    _check_finite_outputs(resp)
+    return resp
+
+
+def _check_finite_outputs(resp):
+    outputs = np.asarray(resp.outputs).reshape(len(resp.output_labels), -1)
+    bad = ~np.isfinite(outputs)
+    if bad.any():
+        row, col = (int(k[0]) for k in np.nonzero(bad))
+        raise SimulationError(
+            f"output '{resp.output_labels[row]}' is not finite at t = "
+            f"{resp.time[col]:.4g} s. {_LIKELY_CAUSES}")
