@@ -256,3 +256,30 @@ def test_records_are_written_as_they_finish_with_an_executor(tmp_path):
                         progress=False, executor=executor, record_file=path)
     assert len(path.read_text().splitlines()) == 3
     assert [r['index'] for r in records] == [0, 1, 2]
+
+
+def _kill_own_worker(resp):
+    """A measure that kills the worker process for one variant."""
+    import os
+    import signal
+    if resp.params and resp.params.get('kp') == 25.0:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {'final_theta': float(resp.outputs['theta'][-1])}
+
+
+def test_a_killed_worker_loses_no_finished_record(tmp_path):
+    from concurrent.futures.process import BrokenProcessPool
+    path = tmp_path / 'records.jsonl'
+    loops = {'pid': LOOPS['pid']}
+    with pytest.raises(BrokenProcessPool):
+        with ProcessPoolExecutor(max_workers=1) as executor:
+            sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+                  executor=executor, measure=_kill_own_worker,
+                  record_file=path)
+    finished = path.read_text().splitlines()
+    assert len(finished) == 1                 # kp = 20 ran before the kill
+    resumed = Counting()
+    records = sweep(loops, RESUME_VARIANTS, TIMEPTS, V, progress=False,
+                    measure=resumed, record_file=path)
+    assert resumed.calls == 2
+    assert [r['params'] for r in records] == RESUME_VARIANTS
