@@ -8,7 +8,8 @@ states ``xi0 = [xi01, xi02]``, ``xi1``, ``xi2``, ``v0``; estimates
 import numpy as np
 
 __all__ = ['FILTER_SIGNALS', 'REFERENCE_SIGNALS', 'ESTIMATE_SIGNALS',
-           'observer_p0', 'error_coordinates']
+           'observer_p0', 'observer_p0_diagonal', 'observer_correction_gain',
+           'error_coordinates']
 
 #: Filter states of eq. (15), in the order the filter block outputs them.
 FILTER_SIGNALS = ['xi01', 'xi02', 'xi11', 'xi12', 'xi21', 'xi22',
@@ -36,9 +37,27 @@ def observer_p0(k1, k2):
     -------
     ndarray of shape (2, 2)
     """
-    p11 = (1 + k2) / k1
-    p22 = (1 + k2 + k1**2) / (k1 * k2)
+    p11, p22 = observer_p0_diagonal(k1, k2)
     return np.array([[p11, -1.0], [-1.0, p22]])
+
+
+def observer_p0_diagonal(k1, k2):
+    """Diagonal ``p11, p22`` of `observer_p0` (its off-diagonal is -1).
+
+    Plain arithmetic, so that it broadcasts over arrays of gains.
+    """
+    return (1 + k2) / k1, (1 + k2 + k1**2) / (k1 * k2)
+
+
+def observer_correction_gain(k1, k2):
+    """``P0^{-1} e2`` of eq. (14)'s correction, in closed form.
+
+    ``P0^{-1} = [[p22, 1], [1, p11]]/(p11*p22 - 1)``, so ``P0^{-1} e2 =
+    [1, p11]/(p11*p22 - 1)``; returned as two entries that broadcast.
+    """
+    p11, p22 = observer_p0_diagonal(k1, k2)
+    det = p11 * p22 - 1
+    return 1 / det, p11 / det
 
 
 def error_coordinates(theta, yr, yr_dot, xi02, xi12, xi22, v02,

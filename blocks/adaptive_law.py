@@ -8,7 +8,7 @@ from ._interlaced import (
     FILTER_SIGNALS,
     REFERENCE_SIGNALS,
     error_coordinates,
-    observer_p0,
+    observer_correction_gain,
 )
 from .checks import (
     apply_rules,
@@ -45,16 +45,18 @@ def _law_terms(x, u, params):
     z1, Psi, z2 = error_coordinates(y, yr, yr_dot, xi02, xi12, xi22, v02,
                                     a1_hat, a2_hat, p_hat, c1)
     g = p_hat * (c1 - a1_hat)                      # g = -d(alpha1)/dy
-    regressor = np.array([xi12 - y, xi22, v02])    # omega of eq. (9)
-    omega_bar = -g * regressor - np.array([0.0, 0.0, z1])   # after eq. (10)
-    tau1 = np.array([xi12 - y, xi22, 0.0]) * z1    # tuning function
+    # omega of eq. (9), omega_bar after eq. (10) and the tuning function
+    # tau1, written so that they broadcast over arrays of signals.
+    omega_bar = np.array([-g * (xi12 - y), -g * xi22, -g * v02 - z1])
+    tau1 = np.array([(xi12 - y) * z1, xi22 * z1, 0 * z1])
 
     # Eq. (14): thetahat' = Gamma*(tau1 - omegabar*z2) (eq. (10) printed
     # without the dot), p_hat' = gamma_p*sign(b0)*z1*Psi, and the
     # correction n = d1*P0^{-1}*e2*(z1 + p_hat*(c1 - a1_hat)*z2).
     thetahat_dot = Gamma @ (tau1 - omega_bar * z2)
     p_hat_dot = gamma_p * sign_b0 * z1 * Psi
-    n = d1 * np.linalg.solve(observer_p0(k1, k2), [0.0, 1.0]) * (z1 + g * z2)
+    e1, e2 = observer_correction_gain(k1, k2)       # P0^{-1} e2
+    n = (d1 * e1 * (z1 + g * z2), d1 * e2 * (z1 + g * z2))
 
     # beta2, the known terms of z2' (text after eq. (13)).
     beta2 = (p_hat * (c1 * (xi02 - yr_dot) + k2 * (y - xi01)
@@ -63,8 +65,8 @@ def _law_terms(x, u, params):
              + gamma_p * sign_b0 * Psi**2 * z1 - k2 * v01)
 
     # Eq. (13), with the bracket multiplying the estimates' derivatives.
-    thetahat = np.array([a1_hat, a2_hat, b0_hat])
-    uc = (-c2 * z2 - beta2 + omega_bar @ thetahat
+    uc = (-c2 * z2 - beta2 + omega_bar[0] * a1_hat + omega_bar[1] * a2_hat
+          + omega_bar[2] * b0_hat
           - p_hat * ((xi12 - y) * thetahat_dot[0] + xi22 * thetahat_dot[1]
                      + n[1]))
     return thetahat_dot, p_hat_dot, n, uc

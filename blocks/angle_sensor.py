@@ -122,8 +122,10 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
         noise_std, step = params['noise_std'], params['quantization']
         theta = u[0]
         if noise_std > 0:
+            # outer(t, f) broadcasts over an array of times too.
             theta = theta + noise_std * (
-                amplitudes @ np.cos(frequencies * t + phases))
+                np.cos(np.multiply.outer(t, frequencies) + phases)
+                @ amplitudes)
         return [_quantized(theta, step)]
 
     return with_rules(ct.nlsys(

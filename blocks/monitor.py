@@ -7,7 +7,7 @@ from ._interlaced import (
     ESTIMATE_SIGNALS,
     FILTER_SIGNALS,
     error_coordinates,
-    observer_p0,
+    observer_p0_diagonal,
 )
 from .adaptive_law import LAW_RULES
 from .checks import (
@@ -27,40 +27,45 @@ _MONITOR_INPUTS = ['theta', 'omega', 'yr', 'yr_dot', *FILTER_SIGNALS,
                    *ESTIMATE_SIGNALS]
 
 
-def _monitor_terms(u, params):
-    """Observer error eps, V2 and its guaranteed decrease rate."""
+def _errors(u, params):
+    """Observer error eps (two rows), z1, z2 and V2's decrease rate."""
     a1, a2, b0 = params['a1'], params['a2'], params['b0']
-    c1, c2, k1, k2 = params['c1'], params['c2'], params['k1'], params['k2']
-    d1, gamma_p = params['d1'], params['gamma_p']
-    Gamma = gain_matrix(params['Gamma'], check=False)
-
+    c1, c2, d1 = params['c1'], params['c2'], params['d1']
     (theta, omega, yr, yr_dot, xi01, xi02, xi11, xi12, xi21, xi22, v01, v02,
-     a1_hat, a2_hat, b0_hat, p_hat) = u
+     a1_hat, a2_hat, _, p_hat) = u
 
     # Eq. (12): x1 = eta1, x2 = eta2 + a1*eta1; eq. (2): the observer error.
-    x = np.array([theta, omega + a1 * theta])
-    eps = x - (np.array([xi01, xi02]) + a1 * np.array([xi11, xi12])
-               + a2 * np.array([xi21, xi22]) + b0 * np.array([v01, v02]))
+    eps = (theta - (xi01 + a1 * xi11 + a2 * xi21 + b0 * v01),
+           omega + a1 * theta - (xi02 + a1 * xi12 + a2 * xi22 + b0 * v02))
     z1, _, z2 = error_coordinates(theta, yr, yr_dot, xi02, xi12, xi22, v02,
                                   a1_hat, a2_hat, p_hat, c1)
-    theta_tilde = np.array([a1 - a1_hat, a2 - a2_hat, b0 - b0_hat])
-    p_tilde = 1 / b0 - p_hat
-
-    # Eq. (5) plus z2^2/2: V2 = V1 + z2^2/2 (text before eq. (10)).
-    V = (z1**2 / 2 + theta_tilde @ np.linalg.solve(Gamma, theta_tilde) / 2
-         + abs(b0) / (2 * gamma_p) * p_tilde**2
-         + eps @ observer_p0(k1, k2) @ eps / (2 * d1) + z2**2 / 2)
     # After eq. (10): V2' = -c1*z1^2 - c2*z2^2 - eps'eps/d1 (ideal current).
-    rate = c1 * z1**2 + c2 * z2**2 + eps @ eps / d1
-    return eps, z1, z2, V, rate
+    rate = c1 * z1**2 + c2 * z2**2 + (eps[0]**2 + eps[1]**2) / d1
+    return eps, z1, z2, rate
 
 
 def _monitor_update(t, x, u, params):
-    return [_monitor_terms(u, params)[4]]
+    # Only the rate: V2 (a linear solve) is not needed to integrate.
+    return [_errors(u, params)[3]]
 
 
 def _monitor_output(t, x, u, params):
-    eps, z1, z2, V, rate = _monitor_terms(u, params)
+    a1, a2, b0 = params['a1'], params['a2'], params['b0']
+    d1, gamma_p = params['d1'], params['gamma_p']
+    Gamma = gain_matrix(params['Gamma'], check=False)
+    eps, z1, z2, rate = _errors(u, params)
+    a1_hat, a2_hat, b0_hat, p_hat = u[12:16]
+    theta_tilde = np.array([a1 - a1_hat, a2 - a2_hat, b0 - b0_hat])
+    p_tilde = 1 / b0 - p_hat
+    p11, p22 = observer_p0_diagonal(params['k1'], params['k2'])
+    # Eq. (5) plus z2^2/2: V2 = V1 + z2^2/2 (text before eq. (10)).
+    V = (z1**2 / 2
+         + np.sum(theta_tilde * np.linalg.solve(Gamma, theta_tilde),
+                  axis=0) / 2
+         + abs(b0) / (2 * gamma_p) * p_tilde**2
+         + (p11 * eps[0]**2 - 2 * eps[0] * eps[1] + p22 * eps[1]**2)
+         / (2 * d1)
+         + z2**2 / 2)
     return [eps[0], eps[1], z1, z2, V, rate, x[0]]
 
 

@@ -1,11 +1,14 @@
 """Simulation of the closed loops, with the checks python-control omits."""
 
+import warnings
+
 import control as ct
 import numpy as np
 
 import blocks
 from blocks.checks import check_params
 
+from . import fast
 from .errors import DivergenceError, SimulationError, UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
@@ -170,7 +173,7 @@ def _initial_state(loop, estimates, initial_state):
 def simulate(loop, timepts, v, *, params=None, estimates=None,
              initial_state=None, state_bounds=None,
              step_budget=DEFAULT_STEP_BUDGET, solve_ivp_method=DEFAULT_SOLVER,
-             solve_ivp_kwargs=None):
+             solve_ivp_kwargs=None, use_fast_path=True):
     """Simulate a closed loop over `timepts` for a set-point `v`.
 
     Parameters
@@ -208,6 +211,12 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     solve_ivp_kwargs : dict, optional
         Options of `scipy.integrate.solve_ivp`; `DEFAULT_TOLERANCES`
         unless given.
+    use_fast_path : bool, optional
+        Integrate through `systems.fast` (the same equations as
+        `control.input_output_response`, several times faster: one
+        evaluation per block per call, outputs rebuilt in one vectorized
+        pass).  A loop it cannot compile falls back to python-control with
+        a warning that gives the reason; False always uses python-control.
 
     Returns
     -------
@@ -254,9 +263,8 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     kwargs['events'] = [guard, *(user_events if isinstance(
         user_events, list | tuple) else [user_events])]
     try:
-        resp = ct.input_output_response(
-            loop, timepts, v, x0, params=params, t_eval=timepts,
-            solve_ivp_method=solve_ivp_method, solve_ivp_kwargs=kwargs)
+        resp = _integrate(loop, timepts, v, x0, params, solve_ivp_method,
+                          kwargs, use_fast_path)
     except DivergenceError:
         raise
     except RuntimeError as error:
@@ -272,6 +280,24 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
             f"{_LIKELY_CAUSES}") from error
     _check_finite_outputs(resp)
     return resp
+
+
+def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path):
+    """The response, by the fast path where it applies."""
+    if use_fast_path:
+        try:
+            compiled = fast.compile_loop(loop)
+        except fast.NotCompilableError as error:
+            warnings.warn(f"fast path not applicable to '{loop.name}' "
+                          f"({error.reason}); using python-control",
+                          stacklevel=3)
+        else:
+            return compiled.simulate(
+                timepts, v, x0, params=params, t_eval=timepts,
+                solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    return ct.input_output_response(
+        loop, timepts, v, x0, params=params, t_eval=timepts,
+        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
 
 
 def _check_finite_outputs(resp):

@@ -75,18 +75,19 @@ def test_a_solver_failure_raises_with_the_solvers_message():
         simulate(systems.closed_loop(chatter), TIMEPTS, 1.0)
 
 
-def test_a_non_finite_output_is_never_returned():
-    """An observer block whose output turns NaN: the run is refused.
-
-    One NaN contaminates every signal of python-control's output sweep.
-    """
+@pytest.mark.parametrize('use_fast_path, message', [
+    (True, "output 'garbage' is not finite at t = "),
+    # One NaN contaminates every signal of python-control's output sweep.
+    (False, 'non-finite')])
+def test_a_non_finite_output_is_never_returned(use_fast_path, message):
+    """An observer block whose output turns NaN: the run is refused."""
     broken = ct.nlsys(None, lambda t, x, u, p: [np.nan if t > 0.5 else 0.0],
                       inputs=['theta'], outputs=['garbage'], name='broken')
     loop = systems.closed_loop(
         blocks.pid_position_controller(**systems.pid_gains()),
         extra_blocks=[broken], outputs=['garbage'])
-    with pytest.raises(SimulationError, match='non-finite'):
-        simulate(loop, TIMEPTS, 1.0)
+    with pytest.raises(SimulationError, match=message):
+        simulate(loop, TIMEPTS, 1.0, use_fast_path=use_fast_path)
 
 
 def test_the_same_inputs_give_identical_outputs():

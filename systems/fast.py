@@ -1,0 +1,1162 @@
+"""Fast simulation of interconnected loops: one pass per right-hand side.
+
+python-control evaluates an `InterconnectedSystem` by sweeping every
+block's output function until the internal signals stop changing (four
+sweeps on the adaptive loop), on every right-hand-side call, and rebuilds
+the outputs afterwards with one such evaluation per time point.
+`compile_loop` reads the same interconnect (its blocks, connection, input
+and output maps: the interconnect stays the one description of the
+diagram) and derives, once, an order in which one evaluation of each block
+per call suffices.  `CompiledLoop.simulate` then integrates with
+`scipy.integrate.solve_ivp` exactly the equations python-control
+integrates, and `CompiledLoop.simulate_batch` integrates many parameter
+variants together as one system.
+
+Evaluation order
+----------------
+A block's outputs can depend on its inputs only if it has direct
+feedthrough.  python-control does not record which blocks have; the rule
+here is conservative and proves, never guesses:
+
+* a block without an output function (outputs = states) has none;
+* a linear block (`StateSpace`) has feedthrough where its ``D`` is nonzero;
+* a block whose output function never reads its ``u`` argument (checked in
+  its bytecode: the name is not loaded, not captured by an inner function,
+  and there is no ``locals()``/``vars()``/``eval``) has none;
+* every other block is taken to have feedthrough.
+
+Blocks without feedthrough are evaluated first (from their states), then
+the others in a topological order of the connections (ties in the order of
+the interconnect's block list).  If the connections form a cycle through
+blocks that may have feedthrough, the loop is `NotCompilableError` and callers
+fall back to `control.input_output_response`.  Within a right-hand side
+only the outputs some block reads are computed; all outputs are rebuilt
+after the integration.
+
+Parameters follow python-control exactly: each block sees its own
+``params``, updated with the interconnect's ``params``, updated with the
+simulation's.
+
+Vectorized evaluation
+---------------------
+To rebuild outputs, and to integrate variants together, block functions
+are called with arrays of shape ``(n, K)`` (a time or variant axis last)
+and, where they broadcast, once per block; each result is checked against
+per-column calls at a few columns, and a block that does not broadcast
+(or gives a different answer) is evaluated column by column instead.
+
+Batches
+-------
+Variants are stored contiguously (state vector ``[x_0, x_1, ...]``), so
+the batch's Jacobian is block diagonal: LSODA gets the band widths
+``lband = uband = n - 1`` (its finite-difference Jacobian then costs
+``2n - 1`` right-hand-side calls for any number of variants), BDF and Radau
+a block-diagonal ``jac_sparsity``.  LSODA's error test uses the weighted
+max norm, so every variant passes the test it would pass alone; the other
+solvers use an RMS norm over the whole batch, so their tolerances are
+divided by ``sqrt(B)``.  See `CompiledLoop.simulate_batch` for how the
+batch size is chosen.
+"""
+
+import bisect
+import dis
+import math
+import time
+
+import control as ct
+import numpy as np
+import scipy.integrate
+import scipy.sparse
+
+__all__ = ['NotCompilableError', 'CompiledLoop', 'compile_loop']
+
+#: Methods of `solve_ivp` whose error test is an RMS norm over all states.
+_RMS_METHODS = ('RK23', 'RK45', 'DOP853', 'Radau', 'BDF')
+
+#: Columns (variants x time points) per vectorized pass rebuilding outputs.
+_REBUILD_COLUMNS = 20000
+
+#: Names in an output function that could read ``u`` without naming it.
+_INTROSPECTION = {'locals', 'vars', 'eval', 'exec'}
+
+
+class _NonFiniteError(Exception):
+    """Variants (columns) of a batch whose derivatives are not finite."""
+
+    def __init__(self, columns):
+        super().__init__(f"non-finite derivatives in columns {columns}")
+        self.columns = columns
+
+
+class NotCompilableError(Exception):
+    """The fast path does not apply to a loop; `reason` says why."""
+
+    def __init__(self, reason):
+        super().__init__(reason)
+        self.reason = reason
+
+
+def _reads_input(outfcn):
+    """Whether an output function may read its ``u`` argument.
+
+    True unless the function's bytecode proves that it does not (see the
+    module docstring); any callable that cannot be inspected may.
+    """
+    code = getattr(outfcn, '__code__', None)
+    if code is None or code.co_argcount < 3 or \
+            code.co_flags & (0x04 | 0x08):      # *args, **kwargs
+        return True
+    name = code.co_varnames[2]
+    if name in code.co_cellvars or _INTROSPECTION & set(code.co_names):
+        return True
+    for instruction in dis.get_instructions(code):
+        value = instruction.argval
+        if value == name or (isinstance(value, tuple) and name in value):
+            return True
+    return False
+
+
+class _Block:
+    """One block of the loop: its slices, functions and wiring."""
+
+    def __init__(self, index, sys, xa, ua, ya):
+        self.index, self.sys, self.name = index, sys, sys.name
+        self.nx, self.nu, self.ny = sys.nstates, sys.ninputs, sys.noutputs
+        self.xs = slice(xa, xa + self.nx)
+        self.us = slice(ua, ua + self.nu)
+        self.ys = slice(ya, ya + self.ny)
+        self.linear = isinstance(sys, ct.StateSpace) and not isinstance(
+            sys, ct.InterconnectedSystem)
+        if self.linear:
+            A, B, C, D = (np.asarray(m, dtype=float)
+                          for m in (sys.A, sys.B, sys.C, sys.D))
+            self.upd = (lambda t, x, u, p: A @ x + B @ u) if self.nx else None
+            self.out = lambda t, x, u, p: C @ x + D @ u
+            self.feedthrough = bool(np.any(D != 0))
+        else:
+            self.upd = sys.updfcn if self.nx else None
+            # python-control: no output function means outputs = states.
+            self.out = sys.outfcn
+            self.feedthrough = self.out is not None and (
+                self.nx == 0 or _reads_input(self.out))
+        self.source = None      # gather index or matrix, set by the loop
+
+    def output(self, t, x, u, params):
+        if self.out is None:
+            return x[:self.ny]
+        return self.out(t, x, u, params)
+
+
+def _check_block(sys):
+    if not isinstance(sys, ct.NonlinearIOSystem):
+        raise NotCompilableError(
+            f"block '{sys.name}' is a {type(sys).__name__}, not a "
+            "python-control NonlinearIOSystem")
+    if not sys.isctime(strict=False) or sys.isdtime(strict=True):
+        raise NotCompilableError(f"block '{sys.name}' is discrete time")
+    if isinstance(sys, ct.InterconnectedSystem | ct.StateSpace):
+        return      # their updfcn/outfcn do what their _rhs/_out do
+    for method in ('_rhs', '_out'):
+        if getattr(type(sys), method) is not getattr(ct.NonlinearIOSystem,
+                                                     method):
+            raise NotCompilableError(
+                f"block '{sys.name}' ({type(sys).__name__}) overrides "
+                f"{method}: its equations are not its updfcn/outfcn")
+
+
+def _source(rows, zero):
+    """How to compute ``rows @ sig``: a gather where rows pick one entry."""
+    nonzero = rows != 0
+    if np.all(nonzero.sum(axis=1) <= 1) and np.all(rows[nonzero] == 1):
+        return ('gather', np.where(nonzero.any(axis=1),
+                                   nonzero.argmax(axis=1), zero))
+    return ('matrix', rows)
+
+
+def _sources(loop, blocks):
+    """Gather indices (or matrices) giving each block's inputs from `sig`.
+
+    ``sig = [block outputs, loop inputs, 0]``; the final zero feeds
+    unconnected inputs, as python-control's zero-filled signal list does.
+    """
+    wiring = np.hstack([loop.connect_map, loop.input_map,
+                        np.zeros((loop.connect_map.shape[0], 1))])
+    zero = wiring.shape[1] - 1
+    for block in blocks:
+        block.source = _source(wiring[block.us], zero)
+
+
+def _order(blocks, connect_map):
+    """Evaluation order of the outputs; NotCompilableError on a cycle."""
+    owner = np.empty(connect_map.shape[1], dtype=int)
+    for block in blocks:
+        owner[block.ys] = block.index
+    feeds = {}      # block -> blocks whose outputs it reads
+    for block in blocks:
+        columns = np.flatnonzero(np.any(connect_map[block.us] != 0, axis=0))
+        feeds[block.index] = sorted(set(owner[columns].tolist()))
+    through = [b.index for b in blocks if b.feedthrough]
+    waiting = {i: {j for j in feeds[i] if blocks[j].feedthrough}
+               for i in through}
+    ordered = [b.index for b in blocks if not b.feedthrough]
+    while waiting:
+        ready = sorted(i for i, deps in waiting.items() if not deps)
+        if not ready:
+            names = ', '.join(f"'{blocks[i].name}'" for i in sorted(waiting))
+            raise NotCompilableError(
+                f"the connections form a cycle through blocks that may have "
+                f"direct feedthrough ({names}): their output functions read "
+                "their inputs, so no single evaluation order exists; "
+                "python-control resolves such a loop by repeated sweeps")
+        first = ready[0]
+        ordered.append(first)
+        del waiting[first]
+        for deps in waiting.values():
+            deps.discard(first)
+    return ordered, feeds
+
+
+def compile_loop(loop):
+    """Compile an interconnected loop for fast simulation.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A continuous-time loop made by `control.interconnect` from
+        `NonlinearIOSystem` (and linear) blocks.
+
+    Returns
+    -------
+    CompiledLoop
+
+    Raises
+    ------
+    NotCompilableError
+        Where the fast path cannot apply (not an interconnect, discrete
+        time, a block with overridden internals, or a cycle through blocks
+        that may have direct feedthrough); ``reason`` says which.  Simulate
+        such a loop with `control.input_output_response`.
+    """
+    if not isinstance(loop, ct.InterconnectedSystem):
+        raise NotCompilableError(f"{type(loop).__name__} is not an "
+                            "InterconnectedSystem made by ct.interconnect")
+    if not loop.isctime(strict=False) or loop.isdtime(strict=True):
+        raise NotCompilableError(f"loop '{loop.name}' is discrete time")
+    blocks = []
+    for index, sys in enumerate(loop.syslist):
+        _check_block(sys)
+        blocks.append(_Block(index, sys, loop.state_offset[index],
+                             loop.input_offset[index],
+                             loop.output_offset[index]))
+    if sum(b.nx for b in blocks) != loop.nstates:
+        raise NotCompilableError(
+            "the blocks' states do not add up to the loop's")
+    _sources(loop, blocks)
+    order, feeds = _order(blocks, loop.connect_map)
+    return CompiledLoop(loop, blocks, order, feeds)
+
+
+def _put(out, result):
+    """Store a block function's result in `out` (m, K), rows may be scalars.
+
+    Raises ValueError for a result that is not m rows of K values (or
+    scalars), rather than broadcasting it along the wrong axis.
+    """
+    m, K = out.shape
+    try:
+        array = np.asarray(result, dtype=float)
+    except ValueError:          # rows of mixed shapes: one by one
+        array = None
+    if array is not None and array.shape == (m, K):
+        out[...] = array
+        return
+    rows = list(result)
+    if len(rows) != m:
+        raise ValueError(f"{len(rows)} rows, expected {m}")
+    for r, value in enumerate(rows):
+        if np.ndim(value) not in (0, 1) or np.size(value) not in (1, K):
+            raise ValueError(f"row of shape {np.shape(value)}, expected "
+                             f"({K},)")
+        out[r] = value
+
+
+def _flat(result):
+    return np.asarray(result, dtype=float).reshape(-1)
+
+
+def _agrees(result, expected):
+    """A broadcast result equals the per-column one to rounding."""
+    scale = np.max(np.abs(np.nan_to_num(expected)), initial=1.0)
+    return np.allclose(result, expected, rtol=1e-9, atol=1e-12 * scale,
+                       equal_nan=True)
+
+
+def _check_columns(K, rng):
+    if K <= 8:
+        return np.arange(K)
+    return np.unique(np.concatenate([[0, K - 1], rng.choice(K, 6)]))
+
+
+def _same(a, b):
+    if a is b:
+        return True
+    try:
+        return np.shape(a) == np.shape(b) and bool(np.array_equal(a, b))
+    except (TypeError, ValueError):
+        return False
+
+
+class _Params:
+    """One block's parameters over K columns: shared values and arrays.
+
+    ``vector`` is the dict a broadcasting call gets (a value that differs
+    between columns becomes an array of shape (K,)), or None where that is
+    impossible (a non-scalar value that differs); ``column(k)`` is column
+    k's own dict.
+    """
+
+    def __init__(self, dicts, repeat=1):
+        self.dicts, self.repeat = dicts, repeat
+        first = dicts[0]
+        self.vector = dict(first)
+        if any(d.keys() != first.keys() for d in dicts):
+            self.vector = None
+            return
+        for key, value in first.items():
+            values = [d[key] for d in dicts]
+            if all(_same(value, v) for v in values[1:]):
+                continue
+            if all(np.ndim(v) == 0 for v in values):
+                try:
+                    array = np.array(values, dtype=float)
+                except (TypeError, ValueError):
+                    self.vector = None
+                    return
+                self.vector[key] = np.repeat(array, repeat)
+            else:
+                self.vector = None
+                return
+
+    def column(self, k):
+        return self.dicts[k // self.repeat]
+
+
+class CompiledLoop:
+    """A loop compiled by `compile_loop`: fast `simulate`, `simulate_batch`.
+
+    Attributes
+    ----------
+    loop : InterconnectedSystem
+        The loop compiled (its parameters are read at each simulation).
+    order : list of str
+        Names of the blocks in the order their outputs are evaluated.
+    feedthrough : dict
+        Block name to whether it is treated as having direct feedthrough.
+    output_modes : dict
+        After a simulation: block name to how its output function was
+        evaluated to rebuild the outputs, 'vector' (one broadcasting call)
+        or 'column' (one call per time point).
+    batch_log : list of dict
+        After `simulate_batch`: the batches run, their outcome, time and
+        number of right-hand-side calls.
+    """
+
+    def __init__(self, loop, blocks, order, feeds):
+        self.loop, self._blocks = loop, blocks
+        self._order = order
+        self.order = [blocks[i].name for i in order]
+        self.feedthrough = {b.name: b.feedthrough for b in blocks}
+        self.nstates, self.ninputs = loop.nstates, loop.ninputs
+        self.noutputs = loop.noutputs
+        self._ny = loop.connect_map.shape[1]
+        self._nsig = self._ny + loop.ninputs + 1
+        self._uext = slice(self._ny, self._ny + loop.ninputs)
+        # Outputs that a right-hand side needs: those read by a block with
+        # states, and, through feedthrough blocks, what those read.
+        needed, stack = set(), [b.index for b in blocks if b.nx]
+        while stack:
+            for j in feeds[stack.pop()]:
+                if j not in needed:
+                    needed.add(j)
+                    if blocks[j].feedthrough:
+                        stack.append(j)
+        self._rhs_outputs = [i for i in order if i in needed]
+        self._stateful = [b.index for b in blocks if b.nx]
+        self.output_modes, self.batch_log = {}, []
+        # Loop outputs from `sig`: python-control's output_map applies to
+        # [block outputs, block inputs], and the inputs are W @ sig.
+        ny = self._ny
+        wiring = np.hstack([loop.connect_map, loop.input_map,
+                            np.zeros((loop.connect_map.shape[0], 1))])
+        direct = np.zeros((self.noutputs, self._nsig))
+        direct[:, :ny] = loop.output_map[:, :ny]
+        rows = direct + loop.output_map[:, ny:] @ wiring
+        self._output_source = _source(rows, self._nsig - 1)
+
+    def __repr__(self):
+        lazy = [self._blocks[i].name for i in self._order
+                if i not in self._rhs_outputs]
+        return (f"<CompiledLoop '{self.loop.name}': outputs in the order "
+                f"{', '.join(self.order)}; "
+                f"feedthrough: {', '.join(n for n, f in self.feedthrough.items() if f) or 'none'}"  # noqa: E501
+                f"; outputs only rebuilt: {', '.join(lazy) or 'none'}>")
+
+    # -- parameters, inputs, initial state ---------------------------------
+
+    def block_params(self, params=None):
+        """Each block's parameter dict, as python-control builds it.
+
+        ``{**block.params, **loop.params, **params}`` for every block
+        (`InterconnectedSystem._update_params`).
+        """
+        shared = {**self.loop.params, **(params or {})}
+        return [{**b.sys.params, **shared} for b in self._blocks]
+
+    def _inputs(self, inputs, T):
+        U = np.asarray(inputs, dtype=float)
+        if U.ndim == 0:
+            return np.full((self.ninputs, T.size), float(U))
+        if U.ndim == 1 and self.ninputs == 1 and U.size == T.size:
+            return U.reshape(1, -1)
+        if U.shape == (self.ninputs, T.size):
+            return U
+        raise ValueError(f"inputs must be a scalar or of shape "
+                         f"({self.ninputs}, {T.size}), got {U.shape}")
+
+    def _initial(self, initial_state):
+        x0 = np.asarray(initial_state, dtype=float).reshape(-1)
+        if x0.size == 1:
+            return np.full(self.nstates, x0[0])
+        if x0.size != self.nstates:
+            raise ValueError(f"initial_state must have {self.nstates} "
+                             f"entries, got {x0.size}")
+        return x0
+
+    @staticmethod
+    def _times(timepts):
+        T = np.asarray(timepts, dtype=float)
+        if T.ndim != 1 or T.size < 2 or np.any(np.diff(T) <= 0):
+            raise ValueError("timepts must be a 1-D array of at least two "
+                             "strictly increasing times")
+        return T
+
+    @staticmethod
+    def _interpolate(T, U, t):
+        """python-control's linear interpolation of the inputs, vectorized.
+
+        The same operations as ``input_output_response``'s ``ufun``, so the
+        values are the same to the last bit.
+        """
+        idx = np.clip(np.searchsorted(T, t, side='left'), 1, len(T) - 1)
+        dt = (t - T[idx - 1]) / (T[idx] - T[idx - 1])
+        return U[..., idx - 1] * (1. - dt) + U[..., idx] * dt
+
+    @staticmethod
+    def _input_at(T, U):
+        """`_interpolate` at one time, without numpy's per-call overhead."""
+        Tlist, Ucols, last = T.tolist(), np.ascontiguousarray(U.T), T.size - 1
+
+        def at(t):
+            k = min(max(bisect.bisect_left(Tlist, t), 1), last)
+            dt = (t - Tlist[k - 1]) / (Tlist[k] - Tlist[k - 1])
+            return Ucols[k - 1] * (1. - dt) + Ucols[k] * dt
+
+        return at
+
+    # -- the right-hand side -----------------------------------------------
+
+    def rhs(self, timepts, inputs, params=None):
+        """The loop's right-hand side ``f(t, x)`` for `solve_ivp`.
+
+        Parameters
+        ----------
+        timepts, inputs : array_like
+            Time points and inputs (interpolated linearly, as by
+            python-control).
+        params : dict, optional
+            Parameter overrides, as for `control.input_output_response`.
+
+        Returns
+        -------
+        callable
+            ``f(t, x) -> ndarray`` (a new array each call).
+        """
+        T = self._times(timepts)
+        return self._scalar_rhs(T, self._inputs(inputs, T),
+                                self.block_params(params))
+
+    def _scalar_rhs(self, T, U, bparams):
+        """`rhs` with checked arrays and the blocks' parameter dicts."""
+        input_at = self._input_at(T, U)
+        blocks = self._blocks
+        uext, n = self._uext, self.nstates
+        sig = np.zeros(self._nsig)
+
+        def gather(block):
+            kind, source = block.source
+            return sig[source] if kind == 'gather' else source @ sig
+
+        outputs = []
+        for i in self._rhs_outputs:
+            b = blocks[i]
+            outputs.append((b.ys, b.xs, b.output, bparams[i],
+                            b if b.feedthrough else None,
+                            np.zeros(b.nu)))
+        updates = [(b.xs, b.upd, bparams[b.index], b)
+                   for b in (blocks[i] for i in self._stateful)]
+
+        def f(t, x):
+            sig[uext] = input_at(t)
+            for ys, xs, output, p, through, idle in outputs:
+                value = output(t, x[xs], idle if through is None
+                               else gather(through), p)
+                try:
+                    sig[ys] = value
+                except ValueError:
+                    sig[ys] = _flat(value)
+            xdot = np.empty(n)
+            for xs, upd, p, block in updates:
+                value = upd(t, x[xs], gather(block), p)
+                try:
+                    xdot[xs] = value
+                except ValueError:
+                    xdot[xs] = _flat(value)
+            return xdot
+
+        return f
+
+    # -- vectorized evaluation ---------------------------------------------
+
+    @staticmethod
+    def _call(fn, t, X, Ub, P, out, mode, rng):
+        """``fn`` over K columns into `out`: once if it broadcasts.
+
+        `mode` None: try the broadcasting call and check it at a few
+        columns against per-column calls; 'vector' or 'column': as decided
+        before (a vector call that raises is redone per column, so that a
+        genuine error is raised as the scalar call raises it).  Returns
+        the mode used.
+        """
+        K = X.shape[1]
+
+        def column(k):
+            tk = t if np.ndim(t) == 0 else float(t[k])
+            return _flat(fn(tk, X[:, k], Ub[:, k], P.column(k)))
+
+        if mode == 'vector':
+            try:
+                _put(out, fn(t, X, Ub, P.vector))
+                return mode
+            except Exception:       # redone per column below
+                pass
+        elif mode is None and P.vector is not None:
+            try:
+                with np.errstate(all='ignore'):
+                    _put(out, fn(t, X, Ub, P.vector))
+                ok = True
+            except Exception:       # does not broadcast: per column
+                ok = False
+            if ok and all(_agrees(out[:, k], column(k))
+                          for k in _check_columns(K, rng)):
+                return 'vector'
+        for k in range(K):
+            out[:, k] = column(k)
+        return 'column'
+
+    def _gather_columns(self, sig, block):
+        kind, source = block.source
+        return sig[source] if kind == 'gather' else source @ sig
+
+    def _evaluate(self, t, X, Uext, params, *, derivatives=False,
+                  only_needed=False, modes=None, rng=None):
+        """Signals (and optionally state derivatives) at K columns.
+
+        Parameters
+        ----------
+        t : float or ndarray of shape (K,)
+        X : ndarray of shape (nstates, K)
+        Uext : ndarray of shape (ninputs, K) or (ninputs, 1)
+        params : list of _Params, one per block
+        derivatives : bool
+            Also evaluate the update functions.
+        only_needed : bool
+            Evaluate only the outputs the update functions need.
+        modes : dict, optional
+            (block, 'out'/'upd') -> 'vector'/'column', filled on first use.
+        rng : numpy.random.Generator, optional
+            Picks the columns checked.
+
+        Returns
+        -------
+        sig : ndarray of shape (nsig, K)
+            Block outputs, loop inputs and a zero row.
+        dX : ndarray of shape (nstates, K) or None
+        """
+        K = X.shape[1]
+        rng = np.random.default_rng(0) if rng is None else rng
+        modes = {} if modes is None else modes
+        call = self._call
+        sig = np.zeros((self._nsig, K))
+        sig[self._uext] = Uext
+        blocks = self._blocks
+        for i in self._rhs_outputs if only_needed else self._order:
+            b = blocks[i]
+            if b.out is None:
+                sig[b.ys] = X[b.xs][:b.ny]
+                continue
+            kind, source = b.source
+            Ub = ((sig[source] if kind == 'gather' else source @ sig)
+                  if b.feedthrough else sig[np.full(b.nu, -1)])
+            modes[i, 'out'] = call(b.out, t, X[b.xs], Ub, params[i],
+                                   sig[b.ys], modes.get((i, 'out')), rng)
+        if not derivatives:
+            return sig, None
+        dX = np.empty((self.nstates, K))
+        for i in self._stateful:
+            b = blocks[i]
+            kind, source = b.source
+            modes[i, 'upd'] = call(
+                b.upd, t, X[b.xs],
+                sig[source] if kind == 'gather' else source @ sig,
+                params[i], dX[b.xs], modes.get((i, 'upd')), rng)
+        return sig, dX
+
+    def _outputs(self, t, X, Uext, params):
+        """The loop's outputs at K columns (python-control's ``_out``)."""
+        modes = {}
+        sig, _ = self._evaluate(t, X, Uext, params, modes=modes)
+        self.output_modes = {self._blocks[i].name: mode
+                             for (i, _), mode in modes.items()}
+        kind, source = self._output_source
+        return sig[source] if kind == 'gather' else source @ sig
+
+    # -- simulation ----------------------------------------------------------
+
+    @staticmethod
+    def _solver_options(solve_ivp_method, solve_ivp_kwargs, T, t_eval):
+        kwargs = dict(solve_ivp_kwargs or {})
+        method = kwargs.pop('method', None) or solve_ivp_method
+        if 't_eval' in kwargs:
+            t_eval = kwargs.pop('t_eval')
+        if isinstance(t_eval, str) and t_eval == 'T':
+            t_eval = T
+        return method, kwargs, t_eval
+
+    def _response(self, t, y, u, outputs, params, success, message):
+        loop = self.loop
+        return ct.TimeResponseData(
+            t, outputs, y, u, params=params, issiso=loop.issiso(),
+            output_labels=loop.output_labels, input_labels=loop.input_labels,
+            state_labels=loop.state_labels, sysname=loop.name,
+            title="Input/output response for " + loop.name,
+            transpose=False, return_x=False, squeeze=None,
+            success=success, message=message)
+
+    def simulate(self, timepts, inputs=0., initial_state=0., params=None, *,
+                 t_eval='T', solve_ivp_method='RK45', solve_ivp_kwargs=None,
+                 ignore_errors=False, vectorized_jacobian=None):
+        """Simulate the loop: `control.input_output_response`, faster.
+
+        Same arguments and the same result as
+        ``ct.input_output_response(loop, timepts, inputs, initial_state,
+        params=params, t_eval=t_eval, solve_ivp_method=...,
+        solve_ivp_kwargs=...)``: the same equations on the same solver,
+        a `TimeResponseData` with the same labels, shapes and ``params``.
+
+        Parameters
+        ----------
+        timepts : array_like
+            Increasing time points; inputs are interpolated linearly
+            between them.
+        inputs : float or array_like
+            Scalar, or of shape (ninputs, len(timepts)) ((len(timepts),)
+            for one input).
+        initial_state : float or array_like
+            Scalar or a vector of all the loop's states.
+        params : dict, optional
+            Parameter overrides (python-control's flat namespace).
+        t_eval : array_like or 'T', optional
+            Times of the response (default `timepts`).
+        solve_ivp_method : str, optional
+            Method of `scipy.integrate.solve_ivp` (python-control's
+            default, RK45, unless given).
+        solve_ivp_kwargs : dict, optional
+            Other options of `solve_ivp` (``rtol``, ``atol``, ...).
+        ignore_errors : bool, optional
+            Return an unsuccessful response instead of raising when the
+            solver fails.
+        vectorized_jacobian : bool, optional
+            Give LSODA, BDF or Radau a finite-difference Jacobian computed
+            in one broadcasting evaluation of the loop (n + 1 columns)
+            instead of the solver's n calls.  By default where every block
+            the right-hand side evaluates broadcasts.  False keeps the
+            solver's own differences: then every call of the solver is
+            python-control's, and the result equals its to the last bit.
+
+        Returns
+        -------
+        TimeResponseData
+
+        Raises
+        ------
+        RuntimeError
+            If the solver fails and `ignore_errors` is False.
+        """
+        T = self._times(timepts)
+        U = self._inputs(inputs, T)
+        x0 = self._initial(initial_state)
+        method, kwargs, t_eval = self._solver_options(
+            solve_ivp_method, solve_ivp_kwargs, T, t_eval)
+        bparams = self.block_params(params)
+        if vectorized_jacobian is None:
+            vectorized_jacobian = (
+                method in ('LSODA', 'BDF', 'Radau') and 'jac' not in kwargs
+                and self._probe(T[0], x0[None], self._interpolate(T, U, T[0]),
+                                [_Params([p]) for p in bparams],
+                                self.nstates + 1, {}))
+        if vectorized_jacobian:
+            kwargs = self._group_options(
+                method, kwargs, 1, T, U, [_Params([p]) for p in bparams], {},
+                True)
+        soln = scipy.integrate.solve_ivp(
+            self._scalar_rhs(T, U, bparams), (T[0], T[-1]), x0,
+            t_eval=t_eval, vectorized=False, method=method, **kwargs)
+        message = None
+        if soln.success and not np.all(np.isfinite(soln.y)):
+            soln.success, soln.message = False, _not_finite(soln.t, soln.y)
+        if not soln.success:
+            message = "solve_ivp failed: " + soln.message
+            if not ignore_errors:
+                raise RuntimeError(message)
+        u = self._interpolate(T, U, soln.t)
+        bparams = [_Params([p], repeat=soln.t.size) for p in bparams]
+        outputs = self._outputs(soln.t, soln.y, u, bparams)
+        return self._response(soln.t, soln.y, u, outputs, params,
+                              soln.success, message)
+
+    # -- vectorized Jacobian -------------------------------------------------
+
+    def _jacobian_function(self, T, U, params, B, rtol, atol, modes):
+        """Finite-difference Jacobian of B variants in one broadcasting call.
+
+        Perturbs state j of every variant at once (variants do not
+        interact): one evaluation over ``B*(n+1)`` columns gives every
+        variant's n-by-n Jacobian.  Returns ``jac(t, z) -> (B, n, n)``.
+        """
+        n = self.nstates
+        width = n + 1
+        wide = [_Params(P.dicts, repeat=P.repeat * width) for P in params]
+        floor = np.broadcast_to(np.asarray(atol, dtype=float), (B * n,)) \
+            / max(float(np.max(rtol)), np.finfo(float).eps)
+        floor = np.maximum(floor.reshape(B, n), 1e-12)
+        root_eps = np.sqrt(np.finfo(float).eps)
+        eye = np.eye(n)
+        input_at = self._input_at(T, U)
+
+        def jac(t, z):
+            X = z.reshape(B, n)
+            step = root_eps * np.maximum(np.abs(X), floor)
+            step = (X + step) - X           # exactly representable steps
+            # Columns per variant: the point, then the n perturbed points.
+            cols = np.repeat(X[:, :, None], width, axis=2)  # (B, n, n+1)
+            cols[:, :, 1:] += step[:, :, None] * eye
+            wideX = cols.transpose(1, 0, 2).reshape(n, B * width)
+            Uext = input_at(t)[:, None]
+            _, dX = self._evaluate(t, wideX, Uext, wide, derivatives=True,
+                                   only_needed=True, modes=modes)
+            dX = dX.reshape(n, B, width).transpose(1, 0, 2)
+            return (dX[:, :, 1:] - dX[:, :, :1]) / step[:, None, :]
+
+        return jac
+
+    # -- batches -----------------------------------------------------------
+
+    def _batch_rhs(self, T, U, params, B, modes):
+        """Right-hand side of B variants stored contiguously (B*n,)."""
+        n = self.nstates
+
+        input_at = self._input_at(T, U)
+
+        def f(t, z):
+            X = np.ascontiguousarray(z.reshape(B, n).T)
+            Uext = input_at(t)[:, None]
+            _, dX = self._evaluate(t, X, Uext, params, derivatives=True,
+                                   only_needed=True, modes=modes)
+            finite = np.isfinite(dX)
+            if not finite.all():    # such variants run alone instead
+                raise _NonFiniteError(
+                    np.flatnonzero(~finite.all(axis=0)).tolist())
+            return dX.T.ravel()
+
+        return f
+
+    def _group_options(self, method, kwargs, B, T, U, params, modes,
+                       vectorized_jacobian):
+        """Solver options for a group of B variants, and the jac used."""
+        kwargs = dict(kwargs)
+        n = self.nstates
+        rms = method in _RMS_METHODS
+        if rms and B > 1:
+            # An RMS norm over B variants is sqrt(B) looser for each one.
+            for key, default in (('rtol', 1e-3), ('atol', 1e-6)):
+                kwargs[key] = np.asarray(kwargs.get(key, default)) \
+                    / math.sqrt(B)
+        implicit = method in ('LSODA', 'BDF', 'Radau')
+        if not implicit or 'jac' in kwargs or vectorized_jacobian is False:
+            if B > 1 and method == 'LSODA':
+                kwargs.setdefault('lband', n - 1)
+                kwargs.setdefault('uband', n - 1)
+            elif B > 1 and method in ('BDF', 'Radau'):
+                kwargs.setdefault('jac_sparsity', scipy.sparse.block_diag(
+                    [np.ones((n, n))] * B, format='csc'))
+            return kwargs
+        jac = self._jacobian_function(
+            T, U, params, B, kwargs.get('rtol', 1e-3),
+            kwargs.get('atol', 1e-6), modes)
+        if B == 1:
+            kwargs['jac'] = lambda t, z: jac(t, z)[0]
+        elif method == 'LSODA':
+            kwargs['lband'] = kwargs['uband'] = n - 1
+            # Packed band storage: packed[n - 1 + i - j, j] = J[i, j].
+            local_i, local_j = np.meshgrid(np.arange(n), np.arange(n),
+                                           indexing='ij')
+            rows = np.broadcast_to(n - 1 + local_i - local_j, (B, n, n))
+            cols = np.arange(B)[:, None, None] * n + local_j
+            packed = np.zeros((2 * n - 1, B * n))
+
+            def banded(t, z):
+                packed[rows, cols] = jac(t, z)
+                return packed.copy()
+
+            kwargs['jac'] = banded
+        else:
+            indices, indptr = np.arange(B), np.arange(B + 1)
+            kwargs['jac'] = lambda t, z: scipy.sparse.bsr_matrix(
+                (jac(t, z), indices, indptr), shape=(B * n, B * n))
+        return kwargs
+
+    def _probe(self, t, x0s, Uext, params, width, modes):
+        """Decide the broadcasting modes on a first evaluation; all vector?"""
+        B = x0s.shape[0]
+        X = np.repeat(x0s.T, width, axis=1)
+        wide = [_Params(P.dicts, repeat=P.repeat * width) for P in params]
+        with np.errstate(all='ignore'):
+            self._evaluate(t, X, np.repeat(Uext[:, None], B * width, axis=1),
+                           wide, derivatives=True, only_needed=True,
+                           modes=modes)
+        return all(mode == 'vector' for mode in modes.values())
+
+    def _run_group(self, group, T, U, x0s, params_list, t_eval, method,
+                   kwargs, vectorized_jacobian, budget):
+        """Integrate the variants `group` together.
+
+        Returns ``('done', soln)``, ``('aborted', stats)`` when `budget`
+        says running them apart would be cheaper, or ``('failed',
+        message, suspects)``.
+        """
+        B, n = len(group), self.nstates
+        params = [_Params([params_list[v][b] for v in group])
+                  for b in range(len(self._blocks))]
+        z0 = x0s[group].ravel()
+        modes, jac_modes = {}, {}
+        if B == 1:
+            fun = self._scalar_rhs(T, U, params_list[group[0]])
+        else:
+            fun = self._batch_rhs(T, U, params, B, modes)
+        use_jac = vectorized_jacobian
+        if use_jac is None and method in ('LSODA', 'BDF', 'Radau') \
+                and 'jac' not in kwargs:
+            use_jac = self._probe(T[0], x0s[group],
+                                  self._interpolate(T, U, T[0]), params,
+                                  n + 1, jac_modes)
+        options = self._group_options(method, kwargs, B, T, U, params,
+                                      jac_modes, use_jac)
+        cost = _call_cost(fun, T[0], z0)
+        limit = None
+        if budget is not None:
+            # In calls of the batch: running apart costs the pilot's calls
+            # per variant, and a batched call costs `ratio` single calls
+            # (both measured now, so that the machine's load cancels).
+            ratio = cost / max(_call_cost(
+                self._scalar_rhs(T, U, params_list[group[0]]), T[0],
+                x0s[group[0]]), 1e-9)
+            limit = B * budget['calls'] / ratio
+            # A batch takes at least the step calls of a run alone, and
+            # with the solver's differences 2n - 1 calls per Jacobian (n
+            # alone): if that reaches the limit it is not started.
+            steps = budget['calls'] - (n * budget['njev']
+                                       if budget['jacobian'] == 'solver'
+                                       else 0)
+            jacobians = 0 if 'jac' in options else (2 * n - 1) * budget['njev']
+            if steps + jacobians >= limit:
+                return 'aborted', {'elapsed': 0.0, 'calls': 0,
+                                   'progress': 0.0, 'call': cost}
+        calls = [0]
+
+        def counted(t, z):
+            calls[0] += 1
+            return fun(t, z)
+
+        start = time.perf_counter()
+        try:
+            status, ts, ys, message, last, njev = _integrate(
+                counted, T[0], T[-1], z0, t_eval, method, options, limit,
+                calls)
+        except _NonFiniteError as error:
+            return ('failed', "non-finite derivatives",
+                    [group[k] for k in error.columns])
+        except Exception as error:       # a block raised: which variant?
+            if B == 1:
+                raise
+            return 'failed', f"{type(error).__name__}: {error}", []
+        stats = {'elapsed': time.perf_counter() - start, 'calls': calls[0],
+                 'progress': (last[0] - T[0]) / (T[-1] - T[0]), 'call': cost,
+                 'njev': njev,
+                 'jacobian': 'vectorized' if 'jac' in options and
+                 'jac' not in kwargs else 'solver'}
+        if status == 'aborted':
+            return 'aborted', stats
+        if status == 'done' and not np.all(np.isfinite(ys)):
+            status, message = 'failed', _not_finite(ts, ys)
+        if status == 'failed':
+            suspects = []
+            if B > 1:
+                with np.errstate(all='ignore'):
+                    z = last[1].reshape(B, n)
+                    dz = fun(last[0], last[1]).reshape(B, n)
+                bad = ~np.all(np.isfinite(z) & np.isfinite(dz), axis=1)
+                suspects = [group[k] for k in np.flatnonzero(bad)]
+            return 'failed', message, suspects
+        return 'done', (ts, ys, stats)
+
+    def _responses(self, group, ts, ys, T, U, params_list, variants):
+        """Rebuild the outputs of a group in one vectorized pass."""
+        n, K = self.nstates, ts.size
+        u = self._interpolate(T, U, ts)
+        step = max(1, _REBUILD_COLUMNS // K)    # variants per pass
+        responses = []
+        for first in range(0, len(group), step):
+            part = group[first:first + step]
+            b = len(part)
+            X = ys[first * n:(first + b) * n].reshape(b, n, K) \
+                .transpose(1, 0, 2).reshape(n, b * K)
+            params = [_Params([params_list[v][i] for v in part], repeat=K)
+                      for i in range(len(self._blocks))]
+            Y = self._outputs(np.tile(ts, b), X, np.tile(u, (1, b)), params)
+            responses += [self._response(
+                ts, ys[(first + k) * n:(first + k + 1) * n].copy(), u,
+                Y[:, k * K:(k + 1) * K].copy(), variants[v], True, None)
+                for k, v in enumerate(part)]
+        return responses
+
+    def _initial_states(self, initial_state, N):
+        x0 = np.asarray(initial_state, dtype=float)
+        if x0.ndim == 2:
+            if x0.shape != (N, self.nstates):
+                raise ValueError(f"initial_state must be one state or of "
+                                 f"shape ({N}, {self.nstates}), got "
+                                 f"{x0.shape}")
+            return x0.copy()
+        return np.tile(self._initial(x0), (N, 1))
+
+    def simulate_batch(self, timepts, inputs=0., initial_state=0.,
+                       params_list=(), *, t_eval='T', solve_ivp_method='RK45',
+                       solve_ivp_kwargs=None, batch_size=None,
+                       max_batch=64, vectorized_jacobian=None,
+                       return_exceptions=False):
+        """Simulate many parameter variants, integrated together in batches.
+
+        Each response is the one `simulate` gives for that variant, to the
+        solver's tolerance (each variant passes an error test at least as
+        strict as alone; the step sequence is the batch's).
+
+        Parameters
+        ----------
+        timepts, inputs, initial_state : array_like
+            As for `simulate`, shared by all variants; `initial_state` may
+            also be of shape (len(params_list), nstates).
+        params_list : sequence of dict
+            Parameter overrides of each variant.
+        t_eval, solve_ivp_method, solve_ivp_kwargs
+            As for `simulate`.
+        batch_size : int, optional
+            Variants per integration.  By default chosen by measurement:
+            the first variant runs alone (its time is the cost of a run
+            apart), the others together in batches of up to `max_batch`.
+            A batch whose one call costs as much as its variants' calls
+            alone (blocks that do not broadcast) is not started; a batch
+            that has cost, or after a quarter of the span is on course to
+            cost, more than running its variants apart is stopped.  Either
+            way the batch size is cut to what the measured call counts
+            and costs say is best, down to 1 (apart).
+        max_batch : int, optional
+            Largest batch the automatic choice tries.
+        vectorized_jacobian : bool, optional
+            Give LSODA, BDF and Radau a finite-difference Jacobian from one
+            broadcasting evaluation.  By default where every block
+            broadcasts; otherwise the solver's own finite differences over
+            the band (LSODA) or the block-diagonal sparsity (BDF, Radau).
+        return_exceptions : bool, optional
+            Put a failed variant's exception in its place in the result
+            instead of raising it.  A failure never stops other variants:
+            a failing batch is split until the failing variant runs alone.
+
+        Returns
+        -------
+        list of TimeResponseData (or exceptions)
+            One per variant, in order; ``params`` is that variant's dict.
+            `batch_log` records the batches run.
+        """
+        T = self._times(timepts)
+        U = self._inputs(inputs, T)
+        variants = [dict(p or {}) for p in params_list]
+        N = len(variants)
+        x0s = self._initial_states(initial_state, N)
+        method, kwargs, t_eval = self._solver_options(
+            solve_ivp_method, solve_ivp_kwargs, T, t_eval)
+        t_eval = T if t_eval is None else np.asarray(t_eval, dtype=float)
+        params_list = [self.block_params(v) for v in variants]
+        results = [None] * N
+        auto = batch_size is None
+        size = 1 if auto else max(1, int(batch_size))
+        queue = [list(range(N))[k:k + size] for k in range(0, N, size)]
+        if auto and N > 1:
+            queue = [[0], *[list(range(1, N))[k:k + max_batch]
+                            for k in range(0, N - 1, max_batch)]]
+        single = None           # measured cost of a run apart
+        self.batch_log = []
+        while queue:
+            group = queue.pop(0)
+            if auto and single is None and len(group) > 1:
+                # No run apart measured yet (the pilot failed): one first.
+                queue.insert(0, group[1:])
+                group = group[:1]
+            budget = (single if auto and single and len(group) > 1
+                      else None)
+            try:
+                outcome = self._run_group(
+                    group, T, U, x0s, params_list, t_eval, method, kwargs,
+                    vectorized_jacobian, budget)
+            except Exception as error:      # a block raised, run alone
+                outcome = ('error', error)
+            kind = outcome[0]
+            entry = {'variants': list(group), 'outcome': kind}
+            if kind == 'done':
+                ts, ys, stats = outcome[1]
+                entry.update(stats)
+                for v, resp in zip(group, self._responses(
+                        group, ts, ys, T, U, params_list, variants),
+                        strict=True):
+                    results[v] = resp
+                if len(group) == 1 and single is None:
+                    single = stats
+            elif kind == 'aborted':
+                entry.update(outcome[1])
+                size = _smaller_batch(len(group), outcome[1], single)
+                rest = [v for g in [group, *queue] for v in g]
+                queue = [rest[k:k + size] for k in range(0, len(rest), size)]
+            elif len(group) > 1:            # failed: isolate the culprit
+                entry['message'] = outcome[1]
+                suspects = outcome[2]
+                others = [v for v in group if v not in suspects]
+                half = len(group) // 2
+                queue[:0] = ([[v] for v in suspects] + [others]
+                             if suspects and others else
+                             [group[:half], group[half:]])
+            else:
+                error = (outcome[1] if kind == 'error'
+                         else RuntimeError("solve_ivp failed: " + outcome[1]))
+                entry['message'] = str(error)
+                if not return_exceptions:
+                    raise error
+                results[group[0]] = error
+            self.batch_log.append(entry)
+        return results
+
+
+def _not_finite(t, y):
+    """Message for a solution whose states stopped being finite.
+
+    python-control reports such a run as an algebraic loop (NaN signals
+    never settle in its sweeps); here it is a failure saying what it is.
+    """
+    first = np.flatnonzero(~np.all(np.isfinite(y), axis=0))[0]
+    return (f"the states are not finite from t = {t[first]:g} on (a block "
+            "returned NaN or inf)")
+
+
+def _smaller_batch(b, stats, single):
+    """Best batch size after a batch of `b` was stopped for its cost.
+
+    Model, from the measurements: a batch of s variants needs
+    ``(1 + (s - 1)*rho)`` times the calls of one run (``rho`` from the
+    stopped batch's projected call count: 0 if the variants share their
+    steps, 1 if none does), each costing ``w(s)`` times a single call
+    (linear between 1 and the stopped batch's measured ratio).  Returns
+    the s < b with the least cost per variant, 1 if none beats a run apart.
+    """
+    if stats['calls'] == 0:         # stopped before it started
+        return 1
+    projected = stats['calls'] / max(stats['progress'], 1e-3)
+    rho = max(0.0, (projected / single['calls'] - 1) / (b - 1))
+    w_b = (stats['elapsed'] / stats['calls']) / (
+        single['elapsed'] / single['calls'])
+    best, best_cost = 1, 1.0
+    for s in range(2, b):
+        w = 1 + (w_b - 1) * (s - 1) / (b - 1)
+        cost = (1 + (s - 1) * rho) * w / s
+        if cost < best_cost:
+            best, best_cost = s, cost
+    return best
+
+
+def _call_cost(fun, t, z, repeat=3):
+    """Best time of one call of `fun` (after one call deciding its modes)."""
+    with np.errstate(all='ignore'):
+        try:
+            fun(t, z)
+        except Exception:       # the integration will say what is wrong
+            return 0.0
+        best = np.inf
+        for _ in range(repeat):
+            start = time.perf_counter()
+            fun(t, z)
+            best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _integrate(fun, t0, tf, y0, t_eval, method, options, limit, calls):
+    """`solve_ivp`'s stepping loop, stopped when over `limit` calls.
+
+    The same calls as ``solve_ivp(fun, (t0, tf), y0, t_eval=t_eval,
+    method=method, **options)``.  A batch is stopped once ``calls[0]``
+    (its right-hand-side calls) exceeds `limit`, or is on course to exceed
+    1.25 times it after a quarter of the span.  Returns ``(status, t, y,
+    message, (t, y) last accepted, Jacobian evaluations)`` with status
+    'done', 'failed' or 'aborted'.
+    """
+    solver_class = getattr(scipy.integrate, method) \
+        if isinstance(method, str) else method
+    solver = solver_class(fun, t0, y0, tf, vectorized=False, **options)
+    ts, ys, first = [], [], 0
+    while True:
+        message = solver.step()
+        if solver.status == 'failed':
+            return ('failed', None, None, message, (solver.t, solver.y),
+                    solver.njev)
+        t = solver.t
+        stop = np.searchsorted(t_eval, t, side='right')
+        if stop > first:
+            ts.append(t_eval[first:stop])
+            ys.append(solver.dense_output()(t_eval[first:stop]))
+            first = stop
+        if solver.status == 'finished':
+            break
+        if limit is not None:
+            progress = (t - t0) / (tf - t0)
+            if calls[0] > limit or (progress >= 0.25 and
+                                    calls[0] > 1.25 * limit * progress):
+                return ('aborted', None, None, None, (t, solver.y),
+                        solver.njev)
+    return ('done', np.hstack(ts), np.hstack(ys), None, (solver.t, solver.y),
+            solver.njev)
