@@ -26,8 +26,11 @@ def adaptive_step(request):
 
 def test_adaptive_tracking_error_converges(adaptive_step):
     t, error = adaptive_step.time, np.abs(tracking_error(adaptive_step))
-    # Measured: largest 0.064 rad during the move, 2.4e-3 rad after 2 s,
-    # below 1e-6 rad after 6 s (the solver's accuracy).
+    print(f"largest |theta - yr| {np.max(error):.3g} rad; after 2 s "
+          f"{np.max(error[t >= 2]):.3g}; after 6 s "
+          f"{np.max(error[t >= 6]):.3g}")
+    # Measured: largest 0.064 rad during the move, 1.7e-3 rad after 2 s,
+    # 2e-7 rad after 6 s (the solver's accuracy).
     assert np.max(error) < 0.1
     assert np.max(error[t >= 2]) < 5e-3
     assert np.max(error[t >= 6]) < 1e-5
@@ -48,6 +51,10 @@ def test_adaptive_estimates_stay_bounded(adaptive_step):
 
 def test_adaptive_current_and_voltage_stay_plausible(adaptive_step):
     t, outputs = adaptive_step.time, adaptive_step.outputs
+    print(f"peak current {np.max(np.abs(outputs['i'])):.3g} A; peak voltage "
+          f"{np.max(np.abs(outputs['u'])):.3g} V (u(0) = "
+          f"{outputs['u'][0]:.3g} V), "
+          f"{np.max(np.abs(outputs['u'][t >= 0.005])):.3g} V after 5 ms")
     assert np.max(np.abs(outputs['i'])) < STALL_CURRENT
     # At the step the command jumps (yr'' has a feedthrough from v) and
     # the PI loop answers with u = kp*i_ref(0): a one-sample spike,
