@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 
 import blocks
-from blocks.checks import check_params
+from blocks.checks import check_b0, check_finite, check_params
 
 from . import fast
 from .errors import DivergenceError, SimulationError, UnknownNameError
@@ -160,8 +160,10 @@ def _initial_state(loop, estimates, initial_state):
     unknown = sorted(set(estimates) - set(_ESTIMATE_KEYS))
     if unknown:
         raise UnknownNameError('estimate', unknown, _ESTIMATE_KEYS)
+    estimates = {key: check_finite(f'estimates[{key!r}]', value)
+                 for key, value in estimates.items()}
     if 'b0' in estimates and 'p' not in estimates:
-        estimates['p'] = 1 / estimates['b0']
+        estimates['p'] = 1 / check_b0("estimates['b0']", estimates['b0'])
     # Estimates given in initial_state by label take precedence.
     given = set(initial_state or {})
     for k, key in enumerate(_ESTIMATE_KEYS):

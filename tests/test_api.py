@@ -363,3 +363,13 @@ def test_non_finite_time_points_or_setpoints_raise():
         simulate(systems.pid_loop(), [0.0, np.nan, 1.0], 1.0)
     with pytest.raises(ValueError, match='finite'):
         simulate(systems.pid_loop(), TIMEPTS, np.full(TIMEPTS.shape, np.inf))
+
+
+@pytest.mark.parametrize('estimates, culprit', [
+    ({'a2': float('nan')}, "estimates['a2']"),
+    ({'b0': 0.0}, "estimates['b0']"),
+    ({'p': 'one'}, "estimates['p']")])
+def test_bad_initial_estimates_raise_naming_them(estimates, culprit):
+    with pytest.raises((ValueError, TypeError)) as info:
+        simulate(systems.adaptive_loop(), TIMEPTS, 1.0, estimates=estimates)
+    assert culprit in str(info.value)
