@@ -82,6 +82,17 @@ def _law_output(t, x, u, params):
     return [uc, n[0], n[1], *x]
 
 
+def _law_output_and_update(t, x, u, params):
+    """`_law_output` and `_law_update` from one evaluation of the terms.
+
+    Attached to the block as ``output_and_update``, which the toolbox's
+    fast path (`systems.fast`) calls in place of the two; python-control
+    ignores it.
+    """
+    thetahat_dot, p_hat_dot, n, uc = _law_terms(x, u, params)
+    return [uc, n[0], n[1], *x], [*thetahat_dot, p_hat_dot]
+
+
 def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
                  name='adaptive_law'):
     """Adaptive law of eqs. (13)-(14): current command from angle and filters.
@@ -122,8 +133,10 @@ def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
     rules = {**LAW_RULES, 'sign_b0': check_sign}
     params = apply_rules(rules, c1=c1, c2=c2, k1=k1, k2=k2, d1=d1,
                          gamma_p=gamma_p, Gamma=Gamma, sign_b0=sign_b0)
-    return with_rules(ct.nlsys(
+    block = with_rules(ct.nlsys(
         _law_update, _law_output,
         inputs=['theta', *REFERENCE_SIGNALS, *FILTER_SIGNALS],
         outputs=['i_ref', 'n1', 'n2', *ESTIMATE_SIGNALS],
         states=ESTIMATE_SIGNALS, params=params, name=name), rules)
+    block.output_and_update = _law_output_and_update
+    return block

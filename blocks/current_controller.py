@@ -23,9 +23,10 @@ def _pi_terms(x, u, params):
     kp, u_max = params['kp'], params['u_max']
     i_ref, i = u
     error = i_ref - i
-    # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit.
+    # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit
+    # (two ufuncs: np.clip costs ten times as much on a scalar).
     voltage = kp * error + x[0]
-    return error, voltage, np.clip(voltage, -u_max, u_max)
+    return error, voltage, np.minimum(np.maximum(voltage, -u_max), u_max)
 
 
 def _pi_update(t, x, u, params):

@@ -68,7 +68,14 @@ import numpy as np
 import scipy.integrate
 import scipy.sparse
 
-__all__ = ['NotCompilableError', 'CompiledLoop', 'compile_loop']
+__all__ = ['NotCompilableError', 'CompiledLoop', 'compile_loop',
+           'OUTPUT_AND_UPDATE']
+
+#: Name of an optional block attribute: a function ``(t, x, u, params) ->
+#: (outputs, state derivative)`` equal to the block's outfcn and updfcn
+#: together.  A right-hand side then calls it once where it would call
+#: both (the adaptive law's terms cost most of a call).
+OUTPUT_AND_UPDATE = 'output_and_update'
 
 #: Methods of `solve_ivp` whose error test is an RMS norm over all states.
 _RMS_METHODS = ('RK23', 'RK45', 'DOP853', 'Radau', 'BDF')
@@ -139,6 +146,11 @@ class _Block:
             self.out = sys.outfcn
             self.feedthrough = self.out is not None and (
                 self.nx == 0 or _reads_input(self.out))
+        # Optional: outputs and state derivative from one call, for a
+        # block whose two functions share costly terms (see
+        # `OUTPUT_AND_UPDATE`); python-control never calls it.
+        both = getattr(sys, OUTPUT_AND_UPDATE, None)
+        self.both = both if not self.linear and self.nx else None
         self.source = None      # gather index or matrix, set by the loop
 
     def output(self, t, x, u, params):
@@ -501,20 +513,28 @@ class CompiledLoop:
             b = blocks[i]
             outputs.append((b.ys, b.xs, b.output, bparams[i],
                             b if b.feedthrough else None,
-                            np.zeros(b.nu)))
+                            np.zeros(b.nu), b.both))
+        joint = {i for i in self._rhs_outputs if blocks[i].both is not None}
         updates = [(b.xs, b.upd, bparams[b.index], b)
-                   for b in (blocks[i] for i in self._stateful)]
+                   for b in (blocks[i] for i in self._stateful)
+                   if b.index not in joint]
 
         def f(t, x):
             sig[uext] = input_at(t)
-            for ys, xs, output, p, through, idle in outputs:
-                value = output(t, x[xs], idle if through is None
-                               else gather(through), p)
+            xdot = np.empty(n)
+            for ys, xs, output, p, through, idle, both in outputs:
+                u = idle if through is None else gather(through)
+                if both is None:
+                    value = output(t, x[xs], u, p)
+                else:
+                    # Its inputs are final here (topological order), so
+                    # the derivative is the one its update would give.
+                    value, derivative = both(t, x[xs], u, p)
+                    xdot[xs] = derivative
                 try:
                     sig[ys] = value
                 except ValueError:
                     sig[ys] = _flat(value)
-            xdot = np.empty(n)
             for xs, upd, p, block in updates:
                 value = upd(t, x[xs], gather(block), p)
                 try:

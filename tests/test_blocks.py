@@ -174,3 +174,15 @@ def test_pi_with_ti_equal_to_l_over_r_makes_the_current_a_first_order_lag():
     resp = response(loop, t, [1.5, 0.0])
     np.testing.assert_allclose(resp.outputs['i'],
                                1.5 * (1 - np.exp(-kp * a5 * t)), atol=1e-8)
+
+
+def test_law_output_and_update_equal_its_two_functions():
+    """The fast path's one-call form of the law gives the same numbers."""
+    law = blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 1.0,
+                              np.diag([1.0, 2.0, 3.0]))
+    rng = np.random.default_rng(0)
+    x, u = rng.normal(size=4), rng.normal(size=law.ninputs)
+    outputs, derivative = law.output_and_update(0.1, x, u, law.params)
+    np.testing.assert_allclose(outputs, law.output(0.1, x, u), rtol=1e-15)
+    np.testing.assert_allclose(derivative, law.dynamics(0.1, x, u),
+                               rtol=1e-15)
