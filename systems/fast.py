@@ -176,6 +176,12 @@ def _check_block(sys):
                 f"{method}: its equations are not its updfcn/outfcn")
 
 
+def _gather(source, sig):
+    """``rows @ sig`` for a source made by `_source`."""
+    kind, rows = source
+    return sig[rows] if kind == 'gather' else rows @ sig
+
+
 def _source(rows, zero):
     """How to compute ``rows @ sig``: a gather where rows pick one entry."""
     nonzero = rows != 0
@@ -504,10 +510,6 @@ class CompiledLoop:
         uext, n = self._uext, self.nstates
         sig = np.zeros(self._nsig)
 
-        def gather(block):
-            kind, source = block.source
-            return sig[source] if kind == 'gather' else source @ sig
-
         outputs = []
         for i in self._rhs_outputs:
             b = blocks[i]
@@ -523,7 +525,7 @@ class CompiledLoop:
             sig[uext] = input_at(t)
             xdot = np.empty(n)
             for ys, xs, output, p, through, idle, both in outputs:
-                u = idle if through is None else gather(through)
+                u = idle if through is None else _gather(through.source, sig)
                 if both is None:
                     value = output(t, x[xs], u, p)
                 else:
@@ -536,7 +538,7 @@ class CompiledLoop:
                 except ValueError:
                     sig[ys] = _flat(value)
             for xs, upd, p, block in updates:
-                value = upd(t, x[xs], gather(block), p)
+                value = upd(t, x[xs], _gather(block.source, sig), p)
                 try:
                     xdot[xs] = value
                 except ValueError:
@@ -583,10 +585,6 @@ class CompiledLoop:
             out[:, k] = column(k)
         return 'column'
 
-    def _gather_columns(self, sig, block):
-        kind, source = block.source
-        return sig[source] if kind == 'gather' else source @ sig
-
     def _evaluate(self, t, X, Uext, params, *, derivatives=False,
                   only_needed=False, modes=None, rng=None):
         """Signals (and optionally state derivatives) at K columns.
@@ -624,9 +622,8 @@ class CompiledLoop:
             if b.out is None:
                 sig[b.ys] = X[b.xs][:b.ny]
                 continue
-            kind, source = b.source
-            Ub = ((sig[source] if kind == 'gather' else source @ sig)
-                  if b.feedthrough else sig[np.full(b.nu, -1)])
+            Ub = (_gather(b.source, sig) if b.feedthrough
+                  else sig[np.full(b.nu, -1)])
             modes[i, 'out'] = call(b.out, t, X[b.xs], Ub, params[i],
                                    sig[b.ys], modes.get((i, 'out')), rng)
         if not derivatives:
@@ -634,11 +631,9 @@ class CompiledLoop:
         dX = np.empty((self.nstates, K))
         for i in self._stateful:
             b = blocks[i]
-            kind, source = b.source
             modes[i, 'upd'] = call(
-                b.upd, t, X[b.xs],
-                sig[source] if kind == 'gather' else source @ sig,
-                params[i], dX[b.xs], modes.get((i, 'upd')), rng)
+                b.upd, t, X[b.xs], _gather(b.source, sig), params[i],
+                dX[b.xs], modes.get((i, 'upd')), rng)
         return sig, dX
 
     def _outputs(self, t, X, Uext, params):
@@ -647,8 +642,7 @@ class CompiledLoop:
         sig, _ = self._evaluate(t, X, Uext, params, modes=modes)
         self.output_modes = {self._blocks[i].name: mode
                              for (i, _), mode in modes.items()}
-        kind, source = self._output_source
-        return sig[source] if kind == 'gather' else source @ sig
+        return _gather(self._output_source, sig)
 
     # -- simulation ----------------------------------------------------------
 

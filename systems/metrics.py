@@ -18,9 +18,8 @@ def _last_move(t, v, theta):
     # A step between two samples is a ramp between them (python-control
     # interpolates inputs linearly): the move starts at the earlier one.
     # Consecutive changing samples (a ramp) belong to the same move.
-    first = changes[-1]
-    while first > 0 and first - 1 in changes:
-        first -= 1
+    breaks = np.flatnonzero(np.diff(changes) != 1)
+    first = changes[breaks[-1] + 1] if breaks.size else changes[0]
     return t[first], v[first], v[-1] - v[first]
 
 

@@ -39,13 +39,14 @@ def _progress_bar(total, enabled):
     return tqdm(total=total, desc='sweep', unit='run')
 
 
-def _run_shipped(shipped):
-    """`_run_one` in a worker, on a payload that travelled cloudpickled.
+def _run_shipped(loop_and_measure, rest):
+    """`_run_one` in a worker, the loop and measure sent cloudpickled.
 
     python-control's interconnected systems hold closures that the
     standard pickle (what process pools use) refuses.
     """
-    return _run_one(pickle.loads(shipped))
+    loop, measure = pickle.loads(loop_and_measure)
+    return _run_one((loop, measure, *rest))
 
 
 def _jsonable(value):
@@ -186,7 +187,9 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
             for payload in missing:
                 finish(_run_one(payload))
         else:
-            futures = [executor.submit(_run_shipped, cloudpickle.dumps(p))
+            shipped = {name: cloudpickle.dumps((loop, measure))
+                       for name, loop in loops.items()}   # once per loop
+            futures = [executor.submit(_run_shipped, shipped[p[2]], p[2:])
                        for p in missing]
             for future in as_completed(futures):
                 finish(future.result())
