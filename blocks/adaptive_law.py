@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 
+from ._arrays import entries
 from ._interlaced import (
     ESTIMATE_SIGNALS,
     FILTER_SIGNALS,
@@ -11,11 +12,11 @@ from ._interlaced import (
     observer_correction_gain,
 )
 from .checks import (
+    apply_gain,
     apply_rules,
     check_gain_matrix,
     check_positive,
     check_sign,
-    gain_matrix,
     with_rules,
 )
 
@@ -31,32 +32,37 @@ LAW_RULES = {'c1': check_positive, 'c2': check_positive,
 def _law_terms(x, u, params):
     """Everything the law computes from its state and inputs.
 
-    Returns the estimate derivatives ``thetahat'`` (3,), ``p_hat'``, the
-    correction ``n`` (2,) and the current command ``uc``.  The printed
+    Returns the estimate derivatives ``thetahat'`` (three entries),
+    ``p_hat'``, the correction ``n`` (two entries) and the current command
+    ``uc``, each a scalar or, where the signals are, an array.  The printed
     equations are used with the corrections of the derivation note.
     """
     c1, c2, k1, k2 = params['c1'], params['c2'], params['k1'], params['k2']
     d1, gamma_p, sign_b0 = params['d1'], params['gamma_p'], params['sign_b0']
-    Gamma = gain_matrix(params['Gamma'], check=False)
 
-    a1_hat, a2_hat, b0_hat, p_hat = x
-    y, yr, yr_dot, yr_ddot, xi01, xi02, xi11, xi12, xi21, xi22, v01, v02 = u
+    a1_hat, a2_hat, b0_hat, p_hat = entries(x)
+    (y, yr, yr_dot, yr_ddot, xi01, xi02, xi11, xi12, xi21, xi22, v01,
+     v02) = entries(u)
 
     z1, Psi, z2 = error_coordinates(y, yr, yr_dot, xi02, xi12, xi22, v02,
                                     a1_hat, a2_hat, p_hat, c1)
     g = p_hat * (c1 - a1_hat)                      # g = -d(alpha1)/dy
-    # omega of eq. (9), omega_bar after eq. (10) and the tuning function
-    # tau1, written so that they broadcast over arrays of signals.
-    omega_bar = np.array([-g * (xi12 - y), -g * xi22, -g * v02 - z1])
-    tau1 = np.array([(xi12 - y) * z1, xi22 * z1, 0 * z1])
+    # omega_bar after eq. (10) and the tuning function tau1 = [(xi12 -
+    # y)*z1, xi22*z1, 0], entry by entry: plain arithmetic broadcasts over
+    # arrays of signals and costs little on scalars.
+    phi1 = xi12 - y
+    omega_bar = (-g * phi1, -g * xi22, -g * v02 - z1)
 
     # Eq. (14): thetahat' = Gamma*(tau1 - omegabar*z2) (eq. (10) printed
     # without the dot), p_hat' = gamma_p*sign(b0)*z1*Psi, and the
     # correction n = d1*P0^{-1}*e2*(z1 + p_hat*(c1 - a1_hat)*z2).
-    thetahat_dot = Gamma @ (tau1 - omega_bar * z2)
+    thetahat_dot = apply_gain(params['Gamma'], (
+        phi1 * z1 - omega_bar[0] * z2, xi22 * z1 - omega_bar[1] * z2,
+        -omega_bar[2] * z2))
     p_hat_dot = gamma_p * sign_b0 * z1 * Psi
     e1, e2 = observer_correction_gain(k1, k2)       # P0^{-1} e2
-    n = (d1 * e1 * (z1 + g * z2), d1 * e2 * (z1 + g * z2))
+    damping = d1 * (z1 + g * z2)
+    n = (e1 * damping, e2 * damping)
 
     # beta2, the known terms of z2' (text after eq. (13)).
     beta2 = (p_hat * (c1 * (xi02 - yr_dot) + k2 * (y - xi01)
@@ -67,7 +73,7 @@ def _law_terms(x, u, params):
     # Eq. (13), with the bracket multiplying the estimates' derivatives.
     uc = (-c2 * z2 - beta2 + omega_bar[0] * a1_hat + omega_bar[1] * a2_hat
           + omega_bar[2] * b0_hat
-          - p_hat * ((xi12 - y) * thetahat_dot[0] + xi22 * thetahat_dot[1]
+          - p_hat * (phi1 * thetahat_dot[0] + xi22 * thetahat_dot[1]
                      + n[1]))
     return thetahat_dot, p_hat_dot, n, uc
 

@@ -10,7 +10,8 @@ import numpy as np
 __all__ = ['check_real', 'check_finite', 'check_limit', 'check_positive',
            'check_nonnegative', 'check_nonzero', 'check_sign', 'check_b0',
            'check_gain_matrix', 'check_any',
-           'gain_matrix', 'apply_rules', 'with_rules', 'with_bounds',
+           'gain_matrix', 'apply_gain', 'apply_rules', 'with_rules',
+           'with_bounds',
            'check_params']
 
 
@@ -74,8 +75,13 @@ def check_b0(name, value):
 
 
 def check_gain_matrix(name, value):
-    """An adaptation gain, see `gain_matrix`."""
-    return gain_matrix(value, name=name)
+    """An adaptation gain, see `gain_matrix`: a scalar stays a scalar.
+
+    A scalar gain is kept as a float (`apply_gain` then needs three
+    products, not nine); a vector or matrix becomes the checked matrix.
+    """
+    G = gain_matrix(value, name=name)
+    return float(G[0, 0]) if np.ndim(value) == 0 else G
 
 
 def check_any(name, value):
@@ -176,3 +182,24 @@ def gain_matrix(Gamma, size=3, name='Gamma', check=True):
     if np.linalg.eigvalsh(G).min() <= 0:
         raise ValueError(f"parameter '{name}' must be positive definite")
     return G
+
+
+def apply_gain(Gamma, vector):
+    """``gain_matrix(Gamma) @ vector`` without building the matrix.
+
+    Parameters
+    ----------
+    Gamma : float or array_like of shape (n,) or (n, n)
+        A gain in any form `gain_matrix` accepts (checked before).
+    vector : sequence of n scalars or n arrays of one shape
+        The entries; arrays broadcast (a time or variant axis).
+
+    Returns
+    -------
+    list of n scalars or arrays
+    """
+    if isinstance(Gamma, float | int) or np.ndim(Gamma) == 0:
+        return [Gamma * entry for entry in vector]  # common and cheapest
+    G = gain_matrix(Gamma, size=len(vector), check=False)
+    return [sum(G[row, col] * entry for col, entry in enumerate(vector))
+            for row in range(len(vector))]

@@ -19,27 +19,34 @@ _BOUNDS = {'v03': 1e4}
 
 
 def _pi_terms(x, u, params):
-    """Error, unsaturated and saturated voltage."""
-    kp, u_max = params['kp'], params['u_max']
+    """Error, unsaturated and saturated voltage, and v03'."""
+    kp, Ti, u_max = params['kp'], params['Ti'], params['u_max']
     i_ref, i = u
     error = i_ref - i
-    # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit
-    # (two ufuncs: np.clip costs ten times as much on a scalar).
+    # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit.
     voltage = kp * error + x[0]
-    return error, voltage, np.minimum(np.maximum(voltage, -u_max), u_max)
-
-
-def _pi_update(t, x, u, params):
-    kp, Ti = params['kp'], params['Ti']
-    error, voltage, saturated = _pi_terms(x, u, params)
+    if isinstance(voltage, float) and isinstance(u_max, float):
+        saturated = min(max(voltage, -u_max), u_max)    # scalar: cheapest
+    else:
+        saturated = np.minimum(np.maximum(voltage, -u_max), u_max)
     # Eq. (17) in standard form, v03' = kp*(uc - eta3)/Ti; the
     # back-calculation term (zero while the drive is not saturated) stops
     # the integrator winding up.
-    return [(kp * error + saturated - voltage) / Ti]
+    return saturated, (kp * error + saturated - voltage) / Ti
+
+
+def _pi_update(t, x, u, params):
+    return [_pi_terms(x, u, params)[1]]
 
 
 def _pi_output(t, x, u, params):
-    return [_pi_terms(x, u, params)[2]]
+    return [_pi_terms(x, u, params)[0]]
+
+
+def _pi_output_and_update(t, x, u, params):
+    """`_pi_output` and `_pi_update` from one call (see the adaptive law)."""
+    saturated, derivative = _pi_terms(x, u, params)
+    return [saturated], [derivative]
 
 
 def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
@@ -83,4 +90,5 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     block = ct.nlsys(
         _pi_update, _pi_output, inputs=['i_ref', 'i'], outputs=['u'],
         states=['v03'], params=params, name=name)
+    block.output_and_update = _pi_output_and_update
     return with_bounds(with_rules(block, _RULES), _BOUNDS)

@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 
+from ._arrays import entries
 from ._interlaced import FILTER_SIGNALS
 from .checks import apply_rules, check_positive, with_rules
 
@@ -13,8 +14,8 @@ _RULES = {'k1': check_positive, 'k2': check_positive}
 
 def _kfilters_update(t, x, u, params):
     k1, k2 = params['k1'], params['k2']
-    xi01, xi02, xi11, xi12, xi21, xi22, v01, v02 = x
-    y, i_ref, n1, n2 = u
+    xi01, xi02, xi11, xi12, xi21, xi22, v01, v02 = entries(x)
+    y, i_ref, n1, n2 = entries(u)
     # Eq. (15), A0 = [[-k1, 1], [-k2, 0]], with phi0 = 0,
     # phi1 = [-y, 0], phi2 = [0, -sin y], sigma = 1:
     return [

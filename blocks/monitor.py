@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 
+from ._arrays import entries
 from ._interlaced import (
     ESTIMATE_SIGNALS,
     FILTER_SIGNALS,
@@ -32,7 +33,7 @@ def _errors(u, params):
     a1, a2, b0 = params['a1'], params['a2'], params['b0']
     c1, c2, d1 = params['c1'], params['c2'], params['d1']
     (theta, omega, yr, yr_dot, xi01, xi02, xi11, xi12, xi21, xi22, v01, v02,
-     a1_hat, a2_hat, _, p_hat) = u
+     a1_hat, a2_hat, _, p_hat) = entries(u)
 
     # Eq. (12): x1 = eta1, x2 = eta2 + a1*eta1; eq. (2): the observer error.
     eps = (theta - (xi01 + a1 * xi11 + a2 * xi21 + b0 * v01),

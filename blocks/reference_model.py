@@ -9,18 +9,26 @@ __all__ = ['reference_model']
 _RULES = {'lam1': check_positive, 'lam2': check_positive}
 
 
-def _reference_update(t, x, u, params):
+def _reference_terms(x, u, params):
     lam1, lam2 = params['lam1'], params['lam2']
     x1d, x2d = x
     # Eq. (16): x1d' = x2d, x2d' = -lam2*x2d - lam1*x1d + lam1*v
-    return [x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]]
+    return x1d, x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]
+
+
+def _reference_update(t, x, u, params):
+    return list(_reference_terms(x, u, params)[1:])
 
 
 def _reference_output(t, x, u, params):
-    lam1, lam2 = params['lam1'], params['lam2']
-    x1d, x2d = x
     # Text after eq. (16): yr = x1d, yr' = x2d, yr'' = x2d'
-    return [x1d, x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]]
+    return list(_reference_terms(x, u, params))
+
+
+def _reference_output_and_update(t, x, u, params):
+    """`_reference_output` and `_reference_update` from one call."""
+    terms = _reference_terms(x, u, params)
+    return list(terms), list(terms[1:])
 
 
 def reference_model(lam1, lam2, *, name='reference'):
@@ -47,7 +55,9 @@ def reference_model(lam1, lam2, *, name='reference'):
         parameters ``lam1``, ``lam2``.
     """
     params = apply_rules(_RULES, lam1=lam1, lam2=lam2)
-    return with_rules(ct.nlsys(
+    block = ct.nlsys(
         _reference_update, _reference_output, inputs=['v'],
         outputs=['yr', 'yr_dot', 'yr_ddot'], states=['x1d', 'x2d'],
-        params=params, name=name), _RULES)
+        params=params, name=name)
+    block.output_and_update = _reference_output_and_update
+    return with_rules(block, _RULES)

@@ -80,6 +80,10 @@ OUTPUT_AND_UPDATE = 'output_and_update'
 #: Methods of `solve_ivp` whose error test is an RMS norm over all states.
 _RMS_METHODS = ('RK23', 'RK45', 'DOP853', 'Radau', 'BDF')
 
+#: Options of `solve_ivp` that its driver handles, not the solver classes:
+#: given one, `CompiledLoop.simulate` calls `solve_ivp` itself.
+_SOLVE_IVP_ONLY = {'events', 'dense_output', 'args', 'vectorized'}
+
 #: Columns (variants x time points) per vectorized pass rebuilding outputs.
 _REBUILD_COLUMNS = 20000
 
@@ -471,13 +475,18 @@ class CompiledLoop:
 
     @staticmethod
     def _input_at(T, U):
-        """`_interpolate` at one time, without numpy's per-call overhead."""
-        Tlist, Ucols, last = T.tolist(), np.ascontiguousarray(U.T), T.size - 1
+        """`_interpolate` at one time, without numpy's per-call overhead.
+
+        Returns ``at(t) -> list of floats``: Python float arithmetic is the
+        same IEEE arithmetic as numpy's, so the values are the same bits.
+        """
+        Tlist, Ucols, last = T.tolist(), U.T.tolist(), T.size - 1
 
         def at(t):
             k = min(max(bisect.bisect_left(Tlist, t), 1), last)
             dt = (t - Tlist[k - 1]) / (Tlist[k] - Tlist[k - 1])
-            return Ucols[k - 1] * (1. - dt) + Ucols[k] * dt
+            return [a * (1. - dt) + b * dt
+                    for a, b in zip(Ucols[k - 1], Ucols[k], strict=True)]
 
         return at
 
@@ -504,41 +513,67 @@ class CompiledLoop:
                                 self.block_params(params))
 
     def _scalar_rhs(self, T, U, bparams):
-        """`rhs` with checked arrays and the blocks' parameter dicts."""
+        """`rhs` with checked arrays and the blocks' parameter dicts.
+
+        Built for as little Python work per call as possible: the outputs
+        that are states are copied in one gather, and each block call is
+        a precomputed tuple (slices, function, parameters, input gather).
+        """
         input_at = self._input_at(T, U)
         blocks = self._blocks
         uext, n = self._uext, self.nstates
         sig = np.zeros(self._nsig)
 
+        def reader(block):
+            """What gives the block's inputs: gather rows, or a matrix."""
+            kind, rows = block.source
+            return (rows, None) if kind == 'gather' else (None, rows)
+
+        copied = [blocks[i] for i in self._rhs_outputs
+                  if blocks[i].out is None]
+        copy_to = np.array([k for b in copied
+                            for k in range(b.ys.start, b.ys.stop)], dtype=int)
+        copy_from = np.array([k for b in copied
+                              for k in range(b.xs.start, b.xs.start + b.ny)],
+                             dtype=int)
         outputs = []
         for i in self._rhs_outputs:
             b = blocks[i]
-            outputs.append((b.ys, b.xs, b.output, bparams[i],
-                            b if b.feedthrough else None,
-                            np.zeros(b.nu), b.both))
+            if b.out is None:
+                continue
+            # A block without feedthrough gets zeros (its function does
+            # not read them; python-control passes the current inputs).
+            rows, matrix = reader(b) if b.feedthrough else (
+                np.full(b.nu, self._nsig - 1), None)
+            outputs.append((b.ys, b.xs, b.both or b.out, b.both is not None,
+                            bparams[i], rows, matrix))
         joint = {i for i in self._rhs_outputs if blocks[i].both is not None}
-        updates = [(b.xs, b.upd, bparams[b.index], b)
+        updates = [(b.xs, b.upd, bparams[b.index], *reader(b))
                    for b in (blocks[i] for i in self._stateful)
                    if b.index not in joint]
 
         def f(t, x):
             sig[uext] = input_at(t)
+            sig[copy_to] = x[copy_from]
             xdot = np.empty(n)
-            for ys, xs, output, p, through, idle, both in outputs:
-                u = idle if through is None else _gather(through.source, sig)
-                if both is None:
-                    value = output(t, x[xs], u, p)
-                else:
+            for ys, xs, fn, both, p, rows, matrix in outputs:
+                value = fn(t, x[xs], sig[rows] if matrix is None
+                           else matrix @ sig, p)
+                if both:
                     # Its inputs are final here (topological order), so
                     # the derivative is the one its update would give.
-                    value, derivative = both(t, x[xs], u, p)
-                    xdot[xs] = derivative
+                    value, derivative = value
+                    try:
+                        xdot[xs] = derivative
+                    except ValueError:
+                        xdot[xs] = _flat(derivative)
                 try:
                     sig[ys] = value
                 except ValueError:
                     sig[ys] = _flat(value)
-            for xs, upd, p, block in updates:
-                value = upd(t, x[xs], _gather(block.source, sig), p)
+            for xs, upd, p, rows, matrix in updates:
+                value = upd(t, x[xs], sig[rows] if matrix is None
+                            else matrix @ sig, p)
                 try:
                     xdot[xs] = value
                 except ValueError:
@@ -654,6 +689,15 @@ class CompiledLoop:
             t_eval = kwargs.pop('t_eval')
         if isinstance(t_eval, str) and t_eval == 'T':
             t_eval = T
+        if t_eval is not None:
+            # solve_ivp's own checks, for the stepping loop that replaces it.
+            t_eval = np.asarray(t_eval, dtype=float)
+            if t_eval.ndim != 1:
+                raise ValueError("`t_eval` must be 1-dimensional.")
+            if np.any(t_eval < T[0]) or np.any(t_eval > T[-1]):
+                raise ValueError("Values in `t_eval` are not within `t_span`.")
+            if np.any(np.diff(t_eval) <= 0):
+                raise ValueError("Values in `t_eval` are not properly sorted.")
         return method, kwargs, t_eval
 
     def _response(self, t, y, u, outputs, params, success, message):
@@ -668,7 +712,8 @@ class CompiledLoop:
 
     def simulate(self, timepts, inputs=0., initial_state=0., params=None, *,
                  t_eval='T', solve_ivp_method='RK45', solve_ivp_kwargs=None,
-                 ignore_errors=False, vectorized_jacobian=None):
+                 ignore_errors=False, vectorized_jacobian=None,
+                 step_check=None):
         """Simulate the loop: `control.input_output_response`, faster.
 
         Same arguments and the same result as
@@ -706,6 +751,11 @@ class CompiledLoop:
             the right-hand side evaluates broadcasts.  False keeps the
             solver's own differences: then every call of the solver is
             python-control's, and the result equals its to the last bit.
+        step_check : callable, optional
+            ``step_check(t, x)``, called after every accepted step with the
+            loop's state (as solve_ivp calls an event, but without its
+            bookkeeping); it stops the run by raising.  `systems.simulate`
+            passes its divergence guard here.
 
         Returns
         -------
@@ -732,21 +782,36 @@ class CompiledLoop:
             kwargs = self._group_options(
                 method, kwargs, 1, T, U, [_Params([p]) for p in bparams], {},
                 True)
-        soln = scipy.integrate.solve_ivp(
-            self._scalar_rhs(T, U, bparams), (T[0], T[-1]), x0,
-            t_eval=t_eval, vectorized=False, method=method, **kwargs)
+        fun = self._scalar_rhs(T, U, bparams)
+        if _SOLVE_IVP_ONLY & set(kwargs):
+            # Options only solve_ivp's driver knows: use it, the step
+            # check then runs as an event (evaluated after every step).
+            if step_check is not None:
+                events = kwargs.get('events') or []
+                kwargs['events'] = [_StepCheckEvent(step_check), *(
+                    events if isinstance(events, list | tuple)
+                    else [events])]
+            soln = scipy.integrate.solve_ivp(
+                fun, (T[0], T[-1]), x0, t_eval=t_eval, method=method,
+                **kwargs)
+            ts, ys, success, reason = soln.t, soln.y, soln.success, \
+                soln.message
+        else:
+            status, ts, ys, reason, _, _ = _integrate(
+                fun, T[0], T[-1], x0, t_eval, method, kwargs,
+                step_check=step_check)
+            success = status == 'done'
         message = None
-        if soln.success and not np.all(np.isfinite(soln.y)):
-            soln.success, soln.message = False, _not_finite(soln.t, soln.y)
-        if not soln.success:
-            message = "solve_ivp failed: " + soln.message
+        if success and not np.all(np.isfinite(ys)):
+            success, reason = False, _not_finite(ts, ys)
+        if not success:
+            message = "solve_ivp failed: " + reason
             if not ignore_errors:
                 raise RuntimeError(message)
-        u = self._interpolate(T, U, soln.t)
-        bparams = [_Params([p], repeat=soln.t.size) for p in bparams]
-        outputs = self._outputs(soln.t, soln.y, u, bparams)
-        return self._response(soln.t, soln.y, u, outputs, params,
-                              soln.success, message)
+        u = self._interpolate(T, U, ts)
+        bparams = [_Params([p], repeat=ts.size) for p in bparams]
+        outputs = self._outputs(ts, ys, u, bparams)
+        return self._response(ts, ys, u, outputs, params, success, message)
 
     # -- vectorized Jacobian -------------------------------------------------
 
@@ -775,7 +840,7 @@ class CompiledLoop:
             cols = np.repeat(X[:, :, None], width, axis=2)  # (B, n, n+1)
             cols[:, :, 1:] += step[:, :, None] * eye
             wideX = cols.transpose(1, 0, 2).reshape(n, B * width)
-            Uext = input_at(t)[:, None]
+            Uext = np.array(input_at(t))[:, None]
             _, dX = self._evaluate(t, wideX, Uext, wide, derivatives=True,
                                    only_needed=True, modes=modes)
             dX = dX.reshape(n, B, width).transpose(1, 0, 2)
@@ -793,7 +858,7 @@ class CompiledLoop:
 
         def f(t, z):
             X = np.ascontiguousarray(z.reshape(B, n).T)
-            Uext = input_at(t)[:, None]
+            Uext = np.array(input_at(t))[:, None]
             _, dX = self._evaluate(t, X, Uext, params, derivatives=True,
                                    only_needed=True, modes=modes)
             finite = np.isfinite(dX)
@@ -1028,7 +1093,6 @@ class CompiledLoop:
         x0s = self._initial_states(initial_state, N)
         method, kwargs, t_eval = self._solver_options(
             solve_ivp_method, solve_ivp_kwargs, T, t_eval)
-        t_eval = T if t_eval is None else np.asarray(t_eval, dtype=float)
         params_list = [self.block_params(v) for v in variants]
         results = [None] * N
         auto = batch_size is None
@@ -1139,38 +1203,69 @@ def _call_cost(fun, t, z, repeat=3):
     return best
 
 
-def _integrate(fun, t0, tf, y0, t_eval, method, options, limit, calls):
-    """`solve_ivp`'s stepping loop, stopped when over `limit` calls.
+def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
+               calls=None, step_check=None):
+    """`solve_ivp`'s stepping loop, with a step check and a call limit.
 
     The same calls as ``solve_ivp(fun, (t0, tf), y0, t_eval=t_eval,
-    method=method, **options)``.  A batch is stopped once ``calls[0]``
-    (its right-hand-side calls) exceeds `limit`, or is on course to exceed
-    1.25 times it after a quarter of the span.  Returns ``(status, t, y,
-    message, (t, y) last accepted, Jacobian evaluations)`` with status
-    'done', 'failed' or 'aborted'.
+    method=method, **options)``, and the same solution at `t_eval` (the
+    solver's own steps if None).  ``step_check(t, y)`` is called after
+    every step (as solve_ivp calls an event; it may raise to stop the
+    run).  With a `limit`, the run is stopped once ``calls[0]`` (its
+    right-hand-side calls, counted by the caller) exceeds it, or is on
+    course to exceed 1.25 times it after a quarter of the span.
+
+    Returns ``(status, t, y, message, (t, y) last accepted, Jacobian
+    evaluations)``, with status 'done', 'failed' or 'aborted' and the
+    solution up to where it stopped.
     """
     solver_class = getattr(scipy.integrate, method) \
         if isinstance(method, str) else method
     solver = solver_class(fun, t0, y0, tf, vectorized=False, **options)
-    ts, ys, first = [], [], 0
+    if t_eval is None:
+        ts, ys = [np.array([t0])], [np.asarray(y0, dtype=float)[:, None]]
+    else:
+        ts, ys = [], []
+    first, status, message = 0, 'done', None
     while True:
         message = solver.step()
         if solver.status == 'failed':
-            return ('failed', None, None, message, (solver.t, solver.y),
-                    solver.njev)
+            status = 'failed'
+            break
         t = solver.t
-        stop = np.searchsorted(t_eval, t, side='right')
-        if stop > first:
-            ts.append(t_eval[first:stop])
-            ys.append(solver.dense_output()(t_eval[first:stop]))
-            first = stop
+        if step_check is not None:
+            step_check(t, solver.y)
+        if t_eval is None:
+            ts.append(np.array([t]))
+            ys.append(solver.y[:, None].copy())
+        else:
+            stop = np.searchsorted(t_eval, t, side='right')
+            if stop > first:
+                ts.append(t_eval[first:stop])
+                ys.append(solver.dense_output()(t_eval[first:stop]))
+                first = stop
         if solver.status == 'finished':
             break
         if limit is not None:
             progress = (t - t0) / (tf - t0)
             if calls[0] > limit or (progress >= 0.25 and
                                     calls[0] > 1.25 * limit * progress):
-                return ('aborted', None, None, None, (t, solver.y),
-                        solver.njev)
-    return ('done', np.hstack(ts), np.hstack(ys), None, (solver.t, solver.y),
+                status = 'aborted'
+                break
+    t_out = np.hstack(ts) if ts else np.empty(0)
+    y_out = np.hstack(ys) if ys else np.empty((np.size(y0), 0))
+    return (status, t_out, y_out, message, (solver.t, solver.y),
             solver.njev)
+
+
+class _StepCheckEvent:
+    """A step check run as a solve_ivp event (never a sign change)."""
+
+    terminal = False
+
+    def __init__(self, step_check):
+        self.step_check = step_check
+
+    def __call__(self, t, y):
+        self.step_check(t, y)
+        return 1.0

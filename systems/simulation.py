@@ -50,12 +50,14 @@ _LIKELY_CAUSES = (
 
 
 class _DivergenceGuard:
-    """A per-step check of the solver's state, run as a solve_ivp event.
+    """A per-step check of the solver's state.
 
-    solve_ivp evaluates its event functions once after every step (and
-    within a step only to locate a sign change, which this one never
-    has), so raising from here stops a diverging run at the step where it
-    left the bounds, instead of letting a stiff solver grind for minutes.
+    The fast path calls it after every step (``step_check``); for
+    python-control it runs as a solve_ivp event, which solve_ivp evaluates
+    once after every step (and within a step only to locate a sign change,
+    which this one never has).  Raising from here stops a diverging run at
+    the step where it left the bounds, instead of letting a stiff solver
+    grind for minutes.
     """
 
     terminal = False
@@ -261,12 +263,9 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
     guard = _DivergenceGuard(loop, timepts[0], timepts[-1],
                              dict(state_bounds or {}), step_budget)
-    user_events = kwargs.get('events', [])
-    kwargs['events'] = [guard, *(user_events if isinstance(
-        user_events, list | tuple) else [user_events])]
     try:
         resp = _integrate(loop, timepts, v, x0, params, solve_ivp_method,
-                          kwargs, use_fast_path)
+                          kwargs, use_fast_path, guard)
     except DivergenceError:
         raise
     except RuntimeError as error:
@@ -284,8 +283,14 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     return resp
 
 
-def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path):
-    """The response, by the fast path where it applies."""
+def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path,
+               guard):
+    """The response, by the fast path where it applies.
+
+    The fast path runs the guard after every step in its own stepping
+    loop; python-control gets it as a solve_ivp event (the same checks,
+    with the event machinery's cost).
+    """
     if use_fast_path:
         try:
             compiled = fast.compile_loop(loop)
@@ -296,7 +301,12 @@ def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path):
         else:
             return compiled.simulate(
                 timepts, v, x0, params=params, t_eval=timepts,
-                solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+                solve_ivp_method=method, solve_ivp_kwargs=kwargs,
+                step_check=guard)
+    user_events = kwargs.get('events', [])
+    kwargs = {**kwargs, 'events': [guard, *(
+        user_events if isinstance(user_events, list | tuple)
+        else [user_events])]}
     return ct.input_output_response(
         loop, timepts, v, x0, params=params, t_eval=timepts,
         solve_ivp_method=method, solve_ivp_kwargs=kwargs)

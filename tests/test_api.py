@@ -6,6 +6,7 @@ import pytest
 
 import blocks
 import systems
+from blocks.checks import apply_gain, gain_matrix
 from systems import NOMINAL_PLANT, UnknownNameError, simulate
 
 TIMEPTS = np.linspace(0, 0.5, 101)
@@ -229,12 +230,30 @@ def test_adaptation_gain_must_be_symmetric_positive_definite(Gamma, error):
         blocks.adaptive_law(5, 5, 20, 100, 1, 1, Gamma)
 
 
-@pytest.mark.parametrize('Gamma', [2.0, [1.0, 2.0, 3.0], 2 * np.eye(3)])
-def test_adaptation_gain_scalar_and_vector_forms(Gamma):
+@pytest.mark.parametrize('Gamma, diagonal', [
+    (2.0, [2.0, 2.0, 2.0]), ([1.0, 2.0, 3.0], [1.0, 2.0, 3.0]),
+    (2 * np.eye(3), [2.0, 2.0, 2.0])])
+def test_adaptation_gain_scalar_and_vector_forms(Gamma, diagonal):
     law = blocks.adaptive_law(5, 5, 20, 100, 1, 1, Gamma)
-    assert law.params['Gamma'].shape == (3, 3)
-    np.testing.assert_array_equal(law.params['Gamma'],
-                                  np.diag(np.diag(law.params['Gamma'])))
+    # A scalar is kept as one (cheapest to apply), other forms as a matrix.
+    assert np.ndim(law.params['Gamma']) == (0 if np.ndim(Gamma) == 0 else 2)
+    np.testing.assert_array_equal(gain_matrix(law.params['Gamma']),
+                                  np.diag(diagonal))
+
+
+@pytest.mark.parametrize('Gamma', [2.0, [1.0, 2.0, 3.0],
+                                   [[2.0, 0.5, 0.0], [0.5, 1.0, 0.2],
+                                    [0.0, 0.2, 3.0]]])
+def test_apply_gain_is_the_matrix_product_and_broadcasts(Gamma):
+    rng = np.random.default_rng(3)
+    vector = rng.normal(size=3)
+    expected = gain_matrix(Gamma) @ vector
+    np.testing.assert_allclose(apply_gain(Gamma, tuple(vector)),
+                               expected, rtol=1e-15)
+    columns = rng.normal(size=(3, 5))
+    np.testing.assert_allclose(
+        np.array(apply_gain(Gamma, tuple(columns))),
+        gain_matrix(Gamma) @ columns, rtol=1e-14)
 
 
 def test_sign_of_b0_must_be_plus_or_minus_one():
