@@ -17,6 +17,7 @@ from .simulation import (
     DEFAULT_SOLVER,
     DEFAULT_TOLERANCES,
     simulate,
+    simulate_batch,
     takes_estimates,
     validate_params,
 )
@@ -34,7 +35,8 @@ __all__ = [
     'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop', 'pid_loop',
     'NOMINAL_ESTIMATES', 'NOMINAL_GAINS', 'NOMINAL_PHYSICAL', 'NOMINAL_PLANT',
     'pid_gains', 'plant_parameters', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
-    'simulate', 'validate_params', 'takes_estimates', 'metrics',
+    'simulate', 'simulate_batch', 'validate_params', 'takes_estimates',
+    'metrics',
     'move_metrics', 'split_moves', 'PAPER_HOLD', 'PAPER_SETPOINTS',
     'setpoint_steps', 'sweep', 'records_to_rows', 'write_csv', 'read_csv',
     'to_dataframe', 'FACTORS', 'Variant', 'physical_variant',

@@ -48,10 +48,12 @@ per-column calls at a few columns, and a block that does not broadcast
 Batches
 -------
 Variants are stored contiguously (state vector ``[x_0, x_1, ...]``), so
-the batch's Jacobian is block diagonal: LSODA gets the band widths
-``lband = uband = n - 1`` (its finite-difference Jacobian then costs
-``2n - 1`` right-hand-side calls for any number of variants), BDF and Radau
-a block-diagonal ``jac_sparsity``.  LSODA's error test uses the weighted
+the batch's Jacobian is block diagonal: LSODA gets the band widths of one
+variant's Jacobian (at most ``n - 1``; its finite-difference Jacobian then
+costs one right-hand-side call per band diagonal for any number of
+variants), BDF and Radau a block-diagonal ``jac_sparsity``.  Both come from
+`CompiledLoop.pattern`, the states each derivative can depend on, derived
+from the diagram.  LSODA's error test uses the weighted
 max norm, so every variant passes the test it would pass alone; the other
 solvers use an RMS norm over the whole batch, so their tolerances are
 divided by ``sqrt(B)``.  See `CompiledLoop.simulate_batch` for how the
@@ -68,8 +70,8 @@ import numpy as np
 import scipy.integrate
 import scipy.sparse
 
-__all__ = ['NotCompilableError', 'CompiledLoop', 'compile_loop',
-           'OUTPUT_AND_UPDATE']
+__all__ = ['NotCompilableError', 'VariantsFailedError', 'CompiledLoop',
+           'compile_loop', 'OUTPUT_AND_UPDATE', 'SOLVE_IVP_ONLY']
 
 #: Name of an optional block attribute: a function ``(t, x, u, params) ->
 #: (outputs, state derivative)`` equal to the block's outfcn and updfcn
@@ -82,7 +84,7 @@ _RMS_METHODS = ('RK23', 'RK45', 'DOP853', 'Radau', 'BDF')
 
 #: Options of `solve_ivp` that its driver handles, not the solver classes:
 #: given one, `CompiledLoop.simulate` calls `solve_ivp` itself.
-_SOLVE_IVP_ONLY = {'events', 'dense_output', 'args', 'vectorized'}
+SOLVE_IVP_ONLY = {'events', 'dense_output', 'args', 'vectorized'}
 
 #: Columns (variants x time points) per vectorized pass rebuilding outputs.
 _REBUILD_COLUMNS = 20000
@@ -91,12 +93,23 @@ _REBUILD_COLUMNS = 20000
 _INTROSPECTION = {'locals', 'vars', 'eval', 'exec'}
 
 
-class _NonFiniteError(Exception):
+class VariantsFailedError(Exception):
+    """Raised in a batch: the variants at `columns` (positions in it) failed.
+
+    A batch step check raises it to name the variants at fault; those
+    then run alone, where their own error is raised.
+    """
+
+    def __init__(self, columns, message=None):
+        super().__init__(message or f"variants {columns} failed")
+        self.columns = list(columns)
+
+
+class _NonFiniteError(VariantsFailedError):
     """Variants (columns) of a batch whose derivatives are not finite."""
 
     def __init__(self, columns):
-        super().__init__(f"non-finite derivatives in columns {columns}")
-        self.columns = columns
+        super().__init__(columns, "non-finite derivatives")
 
 
 class NotCompilableError(Exception):
@@ -302,6 +315,16 @@ def _put(out, result):
         out[r] = value
 
 
+def _joined(both):
+    """An ``output_and_update`` function giving one list of rows."""
+
+    def joined(t, x, u, params):
+        outputs, derivative = both(t, x, u, params)
+        return [*outputs, *derivative]
+
+    return joined
+
+
 def _flat(result):
     return np.asarray(result, dtype=float).reshape(-1)
 
@@ -334,7 +357,10 @@ class _Params:
     ``vector`` is the dict a broadcasting call gets (a value that differs
     between columns becomes an array of shape (K,)), or None where that is
     impossible (a non-scalar value that differs); ``column(k)`` is column
-    k's own dict.
+    k's own dict.  A shared float becomes a 0-d array: numpy multiplies an
+    array by a 0-d array in half the time it takes with a Python float
+    (which it converts on every operation), and a 0-d array is still a
+    scalar to the block (``np.ndim`` 0).
     """
 
     def __init__(self, dicts, repeat=1):
@@ -347,6 +373,8 @@ class _Params:
         for key, value in first.items():
             values = [d[key] for d in dicts]
             if all(_same(value, v) for v in values[1:]):
+                if isinstance(value, float):
+                    self.vector[key] = np.array(value)
                 continue
             if all(np.ndim(v) == 0 for v in values):
                 try:
@@ -414,6 +442,47 @@ class CompiledLoop:
         direct[:, :ny] = loop.output_map[:, :ny]
         rows = direct + loop.output_map[:, ny:] @ wiring
         self._output_source = _source(rows, self._nsig - 1)
+        self.pattern = self._dependencies()
+        i, j = np.nonzero(self.pattern)
+        self.bands = (int(max(0, (i - j).max(initial=0))),
+                      int(max(0, (j - i).max(initial=0))))
+
+    def _dependencies(self):
+        """Which states each state's derivative may depend on (n, n) bool.
+
+        Derived from the diagram alone, conservatively: a block's outputs
+        depend on all its states (on one state each where the outputs are
+        the states) and, with feedthrough, on what its inputs depend on;
+        its derivatives depend on its states and its inputs.  Entries that
+        are False are zero in the Jacobian at every point.
+        """
+        n, blocks = self.nstates, self._blocks
+        signal = np.zeros((self._nsig, n), dtype=bool)  # signal -> states
+
+        def inputs_of(block):
+            kind, rows = block.source
+            if kind == 'gather':
+                return signal[rows]
+            return (rows != 0).astype(int) @ signal.astype(int) > 0
+
+        for i in self._order:
+            b = blocks[i]
+            if b.out is None:
+                for k in range(b.ny):
+                    signal[b.ys.start + k, b.xs.start + k] = True
+                continue
+            depends = np.zeros(n, dtype=bool)
+            depends[b.xs] = True
+            if b.feedthrough:
+                depends |= inputs_of(b).any(axis=0)
+            signal[b.ys] = depends
+        pattern = np.zeros((n, n), dtype=bool)
+        for i in self._stateful:
+            b = blocks[i]
+            depends = inputs_of(b).any(axis=0)
+            depends[b.xs] = True
+            pattern[b.xs] = depends
+        return pattern
 
     def __repr__(self):
         lazy = [self._blocks[i].name for i in self._order
@@ -512,17 +581,24 @@ class CompiledLoop:
         return self._scalar_rhs(T, self._inputs(inputs, T),
                                 self.block_params(params))
 
-    def _scalar_rhs(self, T, U, bparams):
+    def _scalar_rhs(self, T, U, bparams, columns=None):
         """`rhs` with checked arrays and the blocks' parameter dicts.
 
         Built for as little Python work per call as possible: the outputs
         that are states are copied in one gather, and each block call is
         a precomputed tuple (slices, function, parameters, input gather).
+
+        With `columns` K, the function takes states of shape (n, K) and
+        every block is called once on all K columns (`bparams` then holds
+        the broadcasting dicts, `_Params.vector`); `_batch_rhs` uses it
+        where every block has been found to broadcast.
         """
         input_at = self._input_at(T, U)
         blocks = self._blocks
         uext, n = self._uext, self.nstates
-        sig = np.zeros(self._nsig)
+        shape = () if columns is None else (columns,)
+        sig = np.zeros((self._nsig, *shape))
+        inputs = sig[uext].T        # a view: assigning a list broadcasts
 
         def reader(block):
             """What gives the block's inputs: gather rows, or a matrix."""
@@ -553,9 +629,9 @@ class CompiledLoop:
                    if b.index not in joint]
 
         def f(t, x):
-            sig[uext] = input_at(t)
+            inputs[...] = input_at(t)
             sig[copy_to] = x[copy_from]
-            xdot = np.empty(n)
+            xdot = np.empty((n, *shape))
             for ys, xs, fn, both, p, rows, matrix in outputs:
                 value = fn(t, x[xs], sig[rows] if matrix is None
                            else matrix @ sig, p)
@@ -652,6 +728,8 @@ class CompiledLoop:
         sig = np.zeros((self._nsig, K))
         sig[self._uext] = Uext
         blocks = self._blocks
+        dX = np.empty((self.nstates, K)) if derivatives else None
+        joint = set()
         for i in self._rhs_outputs if only_needed else self._order:
             b = blocks[i]
             if b.out is None:
@@ -659,12 +737,22 @@ class CompiledLoop:
                 continue
             Ub = (_gather(b.source, sig) if b.feedthrough
                   else sig[np.full(b.nu, -1)])
+            if derivatives and b.both is not None:
+                # Outputs and derivative in one call, as the scalar path.
+                both = np.empty((b.ny + b.nx, K))
+                modes[i, 'both'] = call(_joined(b.both), t, X[b.xs], Ub,
+                                        params[i], both,
+                                        modes.get((i, 'both')), rng)
+                sig[b.ys], dX[b.xs] = both[:b.ny], both[b.ny:]
+                joint.add(i)
+                continue
             modes[i, 'out'] = call(b.out, t, X[b.xs], Ub, params[i],
                                    sig[b.ys], modes.get((i, 'out')), rng)
         if not derivatives:
             return sig, None
-        dX = np.empty((self.nstates, K))
         for i in self._stateful:
+            if i in joint:
+                continue
             b = blocks[i]
             modes[i, 'upd'] = call(
                 b.upd, t, X[b.xs], _gather(b.source, sig), params[i],
@@ -783,7 +871,7 @@ class CompiledLoop:
                 method, kwargs, 1, T, U, [_Params([p]) for p in bparams], {},
                 True)
         fun = self._scalar_rhs(T, U, bparams)
-        if _SOLVE_IVP_ONLY & set(kwargs):
+        if SOLVE_IVP_ONLY & set(kwargs):
             # Options only solve_ivp's driver knows: use it, the step
             # check then runs as an event (evaluated after every step).
             if step_check is not None:
@@ -830,7 +918,7 @@ class CompiledLoop:
         floor = np.maximum(floor.reshape(B, n), 1e-12)
         root_eps = np.sqrt(np.finfo(float).eps)
         eye = np.eye(n)
-        input_at = self._input_at(T, U)
+        evaluate = self._columns_rhs(T, U, wide, B * width, modes)
 
         def jac(t, z):
             X = z.reshape(B, n)
@@ -840,27 +928,48 @@ class CompiledLoop:
             cols = np.repeat(X[:, :, None], width, axis=2)  # (B, n, n+1)
             cols[:, :, 1:] += step[:, :, None] * eye
             wideX = cols.transpose(1, 0, 2).reshape(n, B * width)
-            Uext = np.array(input_at(t))[:, None]
-            _, dX = self._evaluate(t, wideX, Uext, wide, derivatives=True,
-                                   only_needed=True, modes=modes)
-            dX = dX.reshape(n, B, width).transpose(1, 0, 2)
+            dX = evaluate(t, wideX).reshape(n, B, width).transpose(1, 0, 2)
             return (dX[:, :, 1:] - dX[:, :, :1]) / step[:, None, :]
 
         return jac
 
     # -- batches -----------------------------------------------------------
 
+    def _columns_rhs(self, T, U, params, K, modes):
+        """Derivatives over K columns, ``evaluate(t, X (n, K)) -> dX``.
+
+        The first call decides with `_evaluate` which blocks broadcast
+        (`modes`); if all do, later calls take the direct path of
+        `_scalar_rhs` over K columns (one call per block, no checks), and
+        return to `_evaluate` for a call where that raises.
+        """
+        input_at = self._input_at(T, U)
+        direct = []
+
+        def evaluate(t, X):
+            if direct:
+                try:
+                    return direct[0](t, X)
+                except Exception:       # redone block by block below
+                    pass
+            _, dX = self._evaluate(t, X, np.array(input_at(t))[:, None],
+                                   params, derivatives=True,
+                                   only_needed=True, modes=modes)
+            if not direct and all(m == 'vector' for m in modes.values()) \
+                    and all(P.vector is not None for P in params):
+                direct.append(self._scalar_rhs(
+                    T, U, [P.vector for P in params], columns=K))
+            return dX
+
+        return evaluate
+
     def _batch_rhs(self, T, U, params, B, modes):
         """Right-hand side of B variants stored contiguously (B*n,)."""
         n = self.nstates
-
-        input_at = self._input_at(T, U)
+        evaluate = self._columns_rhs(T, U, params, B, modes)
 
         def f(t, z):
-            X = np.ascontiguousarray(z.reshape(B, n).T)
-            Uext = np.array(input_at(t))[:, None]
-            _, dX = self._evaluate(t, X, Uext, params, derivatives=True,
-                                   only_needed=True, modes=modes)
+            dX = evaluate(t, np.ascontiguousarray(z.reshape(B, n).T))
             finite = np.isfinite(dX)
             if not finite.all():    # such variants run alone instead
                 raise _NonFiniteError(
@@ -881,13 +990,14 @@ class CompiledLoop:
                 kwargs[key] = np.asarray(kwargs.get(key, default)) \
                     / math.sqrt(B)
         implicit = method in ('LSODA', 'BDF', 'Radau')
+        lower, upper = self.bands
         if not implicit or 'jac' in kwargs or vectorized_jacobian is False:
             if B > 1 and method == 'LSODA':
-                kwargs.setdefault('lband', n - 1)
-                kwargs.setdefault('uband', n - 1)
+                kwargs.setdefault('lband', lower)
+                kwargs.setdefault('uband', upper)
             elif B > 1 and method in ('BDF', 'Radau'):
                 kwargs.setdefault('jac_sparsity', scipy.sparse.block_diag(
-                    [np.ones((n, n))] * B, format='csc'))
+                    [self.pattern] * B, format='csc'))
             return kwargs
         jac = self._jacobian_function(
             T, U, params, B, kwargs.get('rtol', 1e-3),
@@ -895,17 +1005,23 @@ class CompiledLoop:
         if B == 1:
             kwargs['jac'] = lambda t, z: jac(t, z)[0]
         elif method == 'LSODA':
-            kwargs['lband'] = kwargs['uband'] = n - 1
-            # Packed band storage: packed[n - 1 + i - j, j] = J[i, j].
-            local_i, local_j = np.meshgrid(np.arange(n), np.arange(n),
-                                           indexing='ij')
-            rows = np.broadcast_to(n - 1 + local_i - local_j, (B, n, n))
-            cols = np.arange(B)[:, None, None] * n + local_j
-            packed = np.zeros((2 * n - 1, B * n))
+            kwargs['lband'], kwargs['uband'] = lower, upper
+            # Packed band storage: packed[upper + i - j, j] = J[i, j], for
+            # the entries in the band (outside it J is zero, see pattern).
+            local_i, local_j = np.nonzero(
+                (np.subtract.outer(np.arange(n), np.arange(n)) <= lower)
+                & (np.subtract.outer(np.arange(n), np.arange(n)) >= -upper))
+            offsets = np.arange(B)[:, None] * n
+            target = ((upper + local_i - local_j) * (B * n)
+                      + local_j + offsets).ravel()
+            source = (np.arange(B)[:, None] * n * n + local_i * n
+                      + local_j).ravel()
+            shape = (lower + upper + 1, B * n)
 
             def banded(t, z):
-                packed[rows, cols] = jac(t, z)
-                return packed.copy()
+                packed = np.zeros(shape)
+                packed.flat[target] = jac(t, z).ravel()[source]
+                return packed
 
             kwargs['jac'] = banded
         else:
@@ -926,7 +1042,7 @@ class CompiledLoop:
         return all(mode == 'vector' for mode in modes.values())
 
     def _run_group(self, group, T, U, x0s, params_list, t_eval, method,
-                   kwargs, vectorized_jacobian, budget):
+                   kwargs, vectorized_jacobian, budget, new_step_check):
         """Integrate the variants `group` together.
 
         Returns ``('done', soln)``, ``('aborted', stats)`` when `budget`
@@ -961,12 +1077,14 @@ class CompiledLoop:
                 x0s[group[0]]), 1e-9)
             limit = B * budget['calls'] / ratio
             # A batch takes at least the step calls of a run alone, and
-            # with the solver's differences 2n - 1 calls per Jacobian (n
-            # alone): if that reaches the limit it is not started.
+            # with the solver's differences one call per band diagonal per
+            # Jacobian (n alone): if that reaches the limit it is not
+            # started.
             steps = budget['calls'] - (n * budget['njev']
                                        if budget['jacobian'] == 'solver'
                                        else 0)
-            jacobians = 0 if 'jac' in options else (2 * n - 1) * budget['njev']
+            jacobians = 0 if 'jac' in options else \
+                (sum(self.bands) + 1) * budget['njev']
             if steps + jacobians >= limit:
                 return 'aborted', {'elapsed': 0.0, 'calls': 0,
                                    'progress': 0.0, 'call': cost}
@@ -976,14 +1094,22 @@ class CompiledLoop:
             calls[0] += 1
             return fun(t, z)
 
+        check = None
+        if new_step_check is not None:
+            inner = new_step_check()
+
+            def check(t, z):
+                inner(t, z.reshape(B, n))
+
         start = time.perf_counter()
         try:
             status, ts, ys, message, last, njev = _integrate(
                 counted, T[0], T[-1], z0, t_eval, method, options, limit,
-                calls)
-        except _NonFiniteError as error:
-            return ('failed', "non-finite derivatives",
-                    [group[k] for k in error.columns])
+                calls, step_check=check)
+        except VariantsFailedError as error:
+            if B == 1 and not isinstance(error, _NonFiniteError):
+                raise
+            return ('failed', str(error), [group[k] for k in error.columns])
         except Exception as error:       # a block raised: which variant?
             if B == 1:
                 raise
@@ -1042,7 +1168,7 @@ class CompiledLoop:
                        params_list=(), *, t_eval='T', solve_ivp_method='RK45',
                        solve_ivp_kwargs=None, batch_size=None,
                        max_batch=64, vectorized_jacobian=None,
-                       return_exceptions=False):
+                       return_exceptions=False, new_step_check=None):
         """Simulate many parameter variants, integrated together in batches.
 
         Each response is the one `simulate` gives for that variant, to the
@@ -1079,6 +1205,14 @@ class CompiledLoop:
             Put a failed variant's exception in its place in the result
             instead of raising it.  A failure never stops other variants:
             a failing batch is split until the failing variant runs alone.
+        new_step_check : callable, optional
+            Called with no arguments before each integration, it returns a
+            fresh ``check(t, X)``, which is then called after every step
+            with the states of the B variants integrated together, ``X``
+            of shape (B, nstates).  The check stops a run by raising: a
+            `VariantsFailedError` names the variants at fault (they then run
+            alone), anything else fails the batch (it is then split); in a
+            run alone, what it raises is that variant's error.
 
         Returns
         -------
@@ -1114,7 +1248,7 @@ class CompiledLoop:
             try:
                 outcome = self._run_group(
                     group, T, U, x0s, params_list, t_eval, method, kwargs,
-                    vectorized_jacobian, budget)
+                    vectorized_jacobian, budget, new_step_check)
             except Exception as error:      # a block raised, run alone
                 outcome = ('error', error)
             kind = outcome[0]

@@ -12,7 +12,8 @@ from . import fast
 from .errors import DivergenceError, SimulationError, UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
-__all__ = ['simulate', 'validate_params', 'takes_estimates',
+__all__ = ['simulate', 'simulate_batch', 'validate_params',
+           'takes_estimates',
            'DEFAULT_STEP_BUDGET', 'DEFAULT_SOLVER',
            'DEFAULT_TOLERANCES']
 
@@ -79,8 +80,19 @@ class _DivergenceGuard:
         self.mark = (0, t0)
 
     def __call__(self, t, x):
+        """Check the state x (n,), or the states x (B, n) of a batch.
+
+        In a batch of several variants, the ones at fault are named by
+        `fast.VariantsFailedError` (they then run alone, where this raises
+        their own `DivergenceError`).
+        """
         outside = ~(np.abs(x) <= self.bounds)      # NaN is outside too
+        batch = x.ndim == 2 and x.shape[0] > 1
         if outside.any():
+            if batch:
+                raise fast.VariantsFailedError(
+                    np.flatnonzero(outside.any(axis=1)), "a state diverged")
+            x, outside = x.reshape(-1), outside.reshape(-1)
             k = int(np.flatnonzero(outside)[0])
             raise DivergenceError(
                 f"simulation diverged at t = {t:.4g} s: state "
@@ -92,6 +104,10 @@ class _DivergenceGuard:
             step = (t - mark_t) / (self.steps - mark_steps)
             slow = self.steps + (self.tf - t) / step > self.budget
             self.slow_windows = self.slow_windows + 1 if slow else 0
+            if self.slow_windows >= STALL_WINDOWS and batch:
+                # Which variant stalls the shared steps is unknown: all
+                # run alone (the cost of running the batch apart).
+                raise fast.VariantsFailedError(range(x.shape[0]), "stalled")
             if self.slow_windows >= STALL_WINDOWS:
                 raise DivergenceError(
                     f"simulation stalled at t = {t:.4g} s: the solver's "
@@ -244,19 +260,7 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
         estimates given to a loop without an adaptive law, or time points
         and set-points of the wrong shape or not finite.
     """
-    timepts = np.asarray(timepts, dtype=float)
-    if timepts.ndim != 1 or timepts.size < 2 or not np.all(
-            np.isfinite(timepts)) or np.any(np.diff(timepts) <= 0):
-        raise ValueError("timepts must be a 1-D array of at least two "
-                         "finite, strictly increasing times")
-    v = np.broadcast_to(np.asarray(v, dtype=float), timepts.shape) \
-        if np.ndim(v) == 0 else np.asarray(v, dtype=float)
-    if v.shape != timepts.shape:
-        raise ValueError(f"v must be a scalar or have one value per time "
-                         f"point ({timepts.size}), got shape {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError("v must be finite (no NaN or infinite set-points)")
-
+    timepts, v = _time_and_setpoint(timepts, v)
     params = dict(params or {})
     validate_params(loop, params)
     x0 = _initial_state(loop, estimates, initial_state)
@@ -269,18 +273,159 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     except DivergenceError:
         raise
     except RuntimeError as error:
-        # python-control says 'solve_ivp failed: <the solver's message>',
-        # or 'algebraic loop detected', also when a signal is NaN (which
-        # its fixed-point sweep over the blocks' outputs never settles).
-        reason = str(error)
-        if 'algebraic loop' in reason:
-            reason = ("no consistent signals: an algebraic loop, or a "
-                      "signal that became non-finite (NaN)")
-        raise SimulationError(
-            f"simulation of '{loop.name}' failed: {reason}. "
-            f"{_LIKELY_CAUSES}") from error
+        raise _simulation_error(loop, error) from error
     _check_finite_outputs(resp)
     return resp
+
+
+def simulate_batch(loop, timepts, v, variants, *, estimates=None,
+                   initial_state=None, state_bounds=None,
+                   step_budget=DEFAULT_STEP_BUDGET,
+                   solve_ivp_method=DEFAULT_SOLVER, solve_ivp_kwargs=None,
+                   batch_size=None, return_exceptions=False):
+    """Simulate a loop on many parameter variants, integrated together.
+
+    Each response is the one `simulate` gives for that variant, to the
+    solver's tolerance: the variants are integrated as one system (block
+    functions broadcast over a variant axis, `systems.fast`), in which
+    each passes an error test at least as strict as alone.  Every variant
+    is checked as `simulate` checks a run: one that diverges or fails is
+    rerun alone and gets the error `simulate` would raise.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+        A loop from `adaptive_loop`, `pid_loop` or `closed_loop`.
+    timepts, v : array_like
+        Time points and set-point, as for `simulate`, shared by all.
+    variants : sequence of dict
+        Parameter overrides of each variant, as `simulate`'s `params`.
+    estimates, initial_state, state_bounds, step_budget : optional
+        As for `simulate`, shared by all variants.
+    solve_ivp_method, solve_ivp_kwargs : optional
+        As for `simulate` (solve_ivp's ``events``, ``dense_output`` and
+        ``args`` are not available in a batch).
+    batch_size : int, optional
+        Variants per integration; by default chosen by measurement (see
+        `systems.fast.CompiledLoop.simulate_batch`): a variant runs alone
+        first, and batches that would cost more than running their
+        variants apart (very different step sizes) are cut down.
+    return_exceptions : bool, optional
+        Put a failed variant's exception (`DivergenceError`,
+        `SimulationError`, ...) in its place instead of raising the first.
+
+    Returns
+    -------
+    list of TimeResponseData (or exceptions)
+        One per variant, in order.
+
+    Raises
+    ------
+    UnknownNameError, ValueError, TypeError
+        Before any run, as `simulate` does, for any variant (the message
+        gives its index).
+    DivergenceError, SimulationError
+        For a failed variant, unless `return_exceptions`.
+    """
+    timepts, v = _time_and_setpoint(timepts, v)
+    variants = [dict(variant or {}) for variant in variants]
+    for index, variant in enumerate(variants):
+        try:
+            validate_params(loop, variant)
+        except UnknownNameError as error:
+            raise UnknownNameError(
+                f"parameter in variant {index} of loop '{loop.name}'",
+                error.unknown, loop.params) from None
+        except (ValueError, TypeError) as error:
+            raise type(error)(f"variant {index}: {error}") from None
+    x0 = _initial_state(loop, estimates, initial_state)
+    kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
+    refused = sorted(fast.SOLVE_IVP_ONLY & set(kwargs))
+    if refused:
+        raise ValueError(f"solve_ivp options {refused} are not available "
+                         "in a batch: use simulate")
+    bounds = dict(state_bounds or {})
+
+    def new_guard():
+        return _DivergenceGuard(loop, timepts[0], timepts[-1], bounds,
+                                step_budget)
+
+    new_guard()                                 # checks the bound names
+    try:
+        compiled = fast.compile_loop(loop)
+    except fast.NotCompilableError as error:
+        warnings.warn(f"fast path not applicable to '{loop.name}' "
+                      f"({error.reason}); simulating the variants one by "
+                      "one with python-control", stacklevel=2)
+        results = []
+        for variant in variants:
+            try:
+                results.append(simulate(
+                    loop, timepts, v, params=variant, estimates=estimates,
+                    initial_state=initial_state, state_bounds=state_bounds,
+                    step_budget=step_budget,
+                    solve_ivp_method=solve_ivp_method,
+                    solve_ivp_kwargs=solve_ivp_kwargs, use_fast_path=False))
+            except (DivergenceError, SimulationError) as failure:
+                results.append(failure)
+    else:
+        results = compiled.simulate_batch(
+            timepts, v, x0, variants, t_eval=timepts,
+            solve_ivp_method=solve_ivp_method, solve_ivp_kwargs=kwargs,
+            batch_size=batch_size, return_exceptions=True,
+            new_step_check=new_guard)
+        results = [_checked(loop, result) for result in results]
+    if not return_exceptions:
+        for result in results:
+            if isinstance(result, Exception):
+                raise result
+    return results
+
+
+def _checked(loop, result):
+    """A batch's result for one variant as `simulate` would give it."""
+    if isinstance(result, RuntimeError) and not isinstance(
+            result, DivergenceError | SimulationError):
+        error = _simulation_error(loop, result)
+        error.__cause__ = result
+        return error
+    if isinstance(result, Exception):
+        return result
+    try:
+        _check_finite_outputs(result)
+    except SimulationError as error:
+        return error
+    return result
+
+
+def _simulation_error(loop, error):
+    """The SimulationError for a solver's RuntimeError."""
+    # python-control says 'solve_ivp failed: <the solver's message>', or
+    # 'algebraic loop detected', also when a signal is NaN (which its
+    # fixed-point sweep over the blocks' outputs never settles).
+    reason = str(error)
+    if 'algebraic loop' in reason:
+        reason = ("no consistent signals: an algebraic loop, or a signal "
+                  "that became non-finite (NaN)")
+    return SimulationError(f"simulation of '{loop.name}' failed: {reason}. "
+                           f"{_LIKELY_CAUSES}")
+
+
+def _time_and_setpoint(timepts, v):
+    """Checked time points and set-point arrays."""
+    timepts = np.asarray(timepts, dtype=float)
+    if timepts.ndim != 1 or timepts.size < 2 or not np.all(
+            np.isfinite(timepts)) or np.any(np.diff(timepts) <= 0):
+        raise ValueError("timepts must be a 1-D array of at least two "
+                         "finite, strictly increasing times")
+    v = np.broadcast_to(np.asarray(v, dtype=float), timepts.shape) \
+        if np.ndim(v) == 0 else np.asarray(v, dtype=float)
+    if v.shape != timepts.shape:
+        raise ValueError(f"v must be a scalar or have one value per time "
+                         f"point ({timepts.size}), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("v must be finite (no NaN or infinite set-points)")
+    return timepts, v
 
 
 def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path,

@@ -10,26 +10,79 @@ import numpy as np
 
 from .errors import UnknownNameError
 from .metrics import metrics
-from .simulation import simulate, takes_estimates, validate_params
+from .simulation import (
+    simulate,
+    simulate_batch,
+    takes_estimates,
+    validate_params,
+)
 
-__all__ = ['sweep', 'records_to_rows', 'write_csv', 'read_csv',
+__all__ = ['sweep', 'CHUNK', 'records_to_rows', 'write_csv', 'read_csv',
            'to_dataframe']
 
 
-def _run_one(payload):
-    """Simulate one (loop, variant) and return its record."""
-    loop, measure, name, index, variant, timepts, v, kwargs = payload
-    record = {'loop': name, 'index': index,
-              'label': getattr(variant, 'label', None),
-              'params': dict(variant), 'ok': False, 'error': None,
-              'metrics': None}
+#: Variants per chunk of a sweep whose batch size is chosen automatically.
+CHUNK = 64
+
+
+def _record(name, index, variant):
+    return {'loop': name, 'index': index,
+            'label': getattr(variant, 'label', None),
+            'params': dict(variant), 'ok': False, 'error': None,
+            'metrics': None}
+
+
+def _finish_record(record, result, measure):
+    """Fill a record from a response, or from the exception of its run."""
     try:
-        resp = simulate(loop, timepts, v, params=dict(variant), **kwargs)
-        record['metrics'] = measure(resp)
+        if isinstance(result, Exception):
+            raise result
+        record['metrics'] = measure(result)
         record['ok'] = True
     except Exception as error:      # recorded: one failure stops no other
         record['error'] = f"{type(error).__name__}: {error}"
     return record
+
+
+def _chunk_records(payload):
+    """Simulate one loop on a chunk of variants; yield their records.
+
+    A chunk of several variants is integrated together (`simulate_batch`);
+    with `batch_size` 1, or where the caller asked for python-control,
+    each variant runs apart (`simulate`).  Records are yielded one by one
+    as they are measured, so that each can be saved at once.
+    """
+    loop, measure, name, indices, variants, timepts, v, kwargs, \
+        batch_size = payload
+    records = [_record(name, index, variant)
+               for index, variant in zip(indices, variants, strict=True)]
+    apart = batch_size == 1 or len(variants) == 1 or \
+        not kwargs.get('use_fast_path', True)
+    if apart:
+        results = []
+        for variant in variants:
+            try:
+                results.append(simulate(loop, timepts, v,
+                                        params=dict(variant), **kwargs))
+            except Exception as error:
+                results.append(error)
+    else:
+        batch_kwargs = {k: a for k, a in kwargs.items()
+                        if k != 'use_fast_path'}
+        try:
+            results = simulate_batch(
+                loop, timepts, v, [dict(p) for p in variants],
+                batch_size=batch_size, return_exceptions=True,
+                **batch_kwargs)
+        except Exception as error:  # the whole chunk refused
+            results = [error] * len(variants)
+    for record, result in zip(records, results, strict=True):
+        yield _finish_record(record, result, measure)
+
+
+def _run_chunk(payload):
+    """`_chunk_records` as a list (what a worker sends back)."""
+    return list(_chunk_records(payload))
 
 
 def _progress_bar(total, enabled):
@@ -40,13 +93,13 @@ def _progress_bar(total, enabled):
 
 
 def _run_shipped(loop_and_measure, rest):
-    """`_run_one` in a worker, the loop and measure sent cloudpickled.
+    """`_run_chunk` in a worker, the loop and measure sent cloudpickled.
 
     python-control's interconnected systems hold closures that the
     standard pickle (what process pools use) refuses.
     """
     loop, measure = pickle.loads(loop_and_measure)
-    return _run_one((loop, measure, *rest))
+    return _run_chunk((loop, measure, *rest))
 
 
 def _jsonable(value):
@@ -82,7 +135,8 @@ def _read_record_file(path):
 
 
 def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
-          progress=True, measure=None, record_file=None, **simulate_kwargs):
+          progress=True, measure=None, record_file=None, batch_size=None,
+          **simulate_kwargs):
     """Simulate every loop on every variant and record the metrics.
 
     Parameters
@@ -98,9 +152,10 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
     estimates : dict, optional
         Initial estimates, applied to the loops that have an adaptive law.
     executor : concurrent.futures.Executor, optional
-        Runs the simulations (a process pool, or a Dask or Ray executor);
-        in this process, one after the other, when None.  The records are
-        the same either way.
+        Runs the chunks of variants (a process pool, or a Dask or Ray
+        executor); in this process, one after the other, when None.  The
+        records are the same either way (to the solver's tolerance where
+        the chunks differ).
     progress : bool, optional
         Show a progress bar (tqdm; in notebooks too).
     record_file : str or path, optional
@@ -110,6 +165,14 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         not run again: rerunning the same sweep resumes it.  A record in
         the file for the same loop and variant index but other parameters
         is an error (the file belongs to another study).
+    batch_size : int, optional
+        Variants of a loop integrated together (`simulate_batch`) in one
+        chunk, each chunk one task of the executor; 1 runs every variant
+        apart with `simulate`.  By default, without an executor, chunks of
+        `CHUNK` (64) variants, within which `simulate_batch` chooses the
+        batch size by measurement; with an executor one variant per task
+        (a killed worker then loses one run; give a batch_size to
+        integrate chunks in the workers, at least as many as workers).
     measure : callable, optional
         Maps a response to the record's ``metrics`` dict; `metrics` by
         default.  It runs where the simulation runs, so only
@@ -150,15 +213,17 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
                                   f"{error}") from None
     timepts = np.asarray(timepts, dtype=float)
     measure = metrics if measure is None else measure
-    payloads = []
+    if batch_size is not None and (int(batch_size) != batch_size
+                                   or batch_size < 1):
+        raise ValueError(f"batch_size must be a positive integer or None, "
+                         f"got {batch_size!r}")
+    runs, kwargs_of = [], {}
     for name, loop in loops.items():
         kwargs = dict(simulate_kwargs)
         if estimates is not None and takes_estimates(loop):
             kwargs['estimates'] = estimates
-        payloads += [(loop, measure, name, index, variant, timepts, v,
-                      kwargs)
-                     for index, variant in enumerate(variants)]
-
+        kwargs_of[name] = kwargs
+        runs += [(name, index) for index in range(len(variants))]
     records = {}
     if record_file is not None:
         for key, record in _read_record_file(record_file).items():
@@ -171,32 +236,51 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
                     f"loop '{name}' with other parameters: it belongs to "
                     "another study")
             records[key] = {**record, 'params': dict(variants[index])}
-    missing = [p for p in payloads if (p[2], p[3]) not in records]
+    missing = [run for run in runs if run not in records]
+    if batch_size is not None:
+        size = int(batch_size)
+    else:
+        size = CHUNK if executor is None else 1
+    chunks = []
+    for name in loops:
+        indices = [index for loop_name, index in missing
+                   if loop_name == name]
+        chunks += [(name, indices[k:k + size])
+                   for k in range(0, len(indices), size)]
 
-    def finish(record):
-        records[(record['loop'], record['index'])] = record
+    def payload(name, indices):
+        return (name, indices, [variants[k] for k in indices], timepts, v,
+                kwargs_of[name], batch_size)
+
+    def finish(chunk_records):
+        for record in chunk_records:
+            records[(record['loop'], record['index'])] = record
         if record_file is not None:
             with open(record_file, 'a') as file:
-                file.write(json.dumps(_jsonable(record)) + '\n')
+                for record in chunk_records:
+                    file.write(json.dumps(_jsonable(record)) + '\n')
         if bar is not None:
-            bar.update()
+            bar.update(len(chunk_records))
 
     bar = _progress_bar(len(missing), progress)
     try:
         if executor is None:
-            for payload in missing:
-                finish(_run_one(payload))
+            for name, indices in chunks:
+                for record in _chunk_records((loops[name], measure,
+                                              *payload(name, indices))):
+                    finish([record])
         else:
             shipped = {name: cloudpickle.dumps((loop, measure))
                        for name, loop in loops.items()}   # once per loop
-            futures = [executor.submit(_run_shipped, shipped[p[2]], p[2:])
-                       for p in missing]
+            futures = [executor.submit(_run_shipped, shipped[name],
+                                       payload(name, indices))
+                       for name, indices in chunks]
             for future in as_completed(futures):
                 finish(future.result())
     finally:
         if bar is not None:
             bar.close()
-    return [records[(p[2], p[3])] for p in payloads]
+    return [records[run] for run in runs]
 
 
 def records_to_rows(records):
