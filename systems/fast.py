@@ -840,10 +840,10 @@ class CompiledLoop:
             solver's own differences: then every call of the solver is
             python-control's, and the result equals its to the last bit.
         step_check : callable, optional
-            ``step_check(t, x)``, called after every accepted step with the
-            loop's state (as solve_ivp calls an event, but without its
-            bookkeeping); it stops the run by raising.  `systems.simulate`
-            passes its divergence guard here.
+            ``step_check(t, x)``, called with the loop's state at the start
+            and after every accepted step (as solve_ivp calls an event,
+            but without its bookkeeping); it stops the run by raising.
+            `systems.simulate` passes its divergence guard here.
 
         Returns
         -------
@@ -1343,11 +1343,12 @@ def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
 
     The same calls as ``solve_ivp(fun, (t0, tf), y0, t_eval=t_eval,
     method=method, **options)``, and the same solution at `t_eval` (the
-    solver's own steps if None).  ``step_check(t, y)`` is called after
-    every step (as solve_ivp calls an event; it may raise to stop the
-    run).  With a `limit`, the run is stopped once ``calls[0]`` (its
-    right-hand-side calls, counted by the caller) exceeds it, or is on
-    course to exceed 1.25 times it after a quarter of the span.
+    solver's own steps if None).  ``step_check(t, y)`` is called at the
+    start and after every step (as solve_ivp calls an event; it may raise
+    to stop the run).  With a `limit`, the run is stopped once
+    ``calls[0]`` (its right-hand-side calls, counted by the caller)
+    exceeds it, or is on course to exceed 1.25 times it after a quarter of
+    the span.
 
     Returns ``(status, t, y, message, (t, y) last accepted, Jacobian
     evaluations)``, with status 'done', 'failed' or 'aborted' and the
@@ -1361,6 +1362,8 @@ def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
     else:
         ts, ys = [], []
     first, status, message = 0, 'done', None
+    if step_check is not None:
+        step_check(t0, solver.y)        # as solve_ivp evaluates events
     while True:
         message = solver.step()
         if solver.status == 'failed':

@@ -176,13 +176,44 @@ def test_pi_with_ti_equal_to_l_over_r_makes_the_current_a_first_order_lag():
                                1.5 * (1 - np.exp(-kp * a5 * t)), atol=1e-8)
 
 
-def test_law_output_and_update_equal_its_two_functions():
-    """The fast path's one-call form of the law gives the same numbers."""
-    law = blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 1.0,
-                              np.diag([1.0, 2.0, 3.0]))
+FUSED_BLOCKS = {
+    'adaptive law': lambda: blocks.adaptive_law(
+        5.0, 5.0, 20.0, 100.0, 1.0, 1.0, np.diag([1.0, 2.0, 3.0])),
+    'adaptive law, scalar Gamma': lambda: blocks.adaptive_law(
+        5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0),
+    'PI current loop': lambda: blocks.pi_current_controller(25.0, 0.005),
+    'PI current loop, limited': lambda: blocks.pi_current_controller(
+        25.0, 0.005, u_max=0.5),
+    'reference model': lambda: blocks.reference_model(16.0, 8.0),
+}
+
+
+@pytest.mark.parametrize('name', list(FUSED_BLOCKS))
+def test_output_and_update_equal_the_two_functions(name):
+    """The fast path's one-call form of a block gives the same numbers."""
+    block = FUSED_BLOCKS[name]()
     rng = np.random.default_rng(0)
-    x, u = rng.normal(size=4), rng.normal(size=law.ninputs)
-    outputs, derivative = law.output_and_update(0.1, x, u, law.params)
-    np.testing.assert_allclose(outputs, law.output(0.1, x, u), rtol=1e-15)
-    np.testing.assert_allclose(derivative, law.dynamics(0.1, x, u),
-                               rtol=1e-15)
+    x, u = rng.normal(size=block.nstates), rng.normal(size=block.ninputs)
+    outputs, derivative = block.output_and_update(0.1, x, u, block.params)
+    np.testing.assert_array_equal(outputs, block.output(0.1, x, u))
+    np.testing.assert_array_equal(derivative, block.dynamics(0.1, x, u))
+    # Over an axis of columns (what the fast path's batches pass), each
+    # column as alone.
+    X = rng.normal(size=(block.nstates, 5))
+    U = rng.normal(size=(block.ninputs, 5))
+    outputs, derivative = block.output_and_update(0.1, X, U, block.params)
+    for k in range(5):
+        np.testing.assert_allclose(
+            np.array(outputs)[:, k], block.output(0.1, X[:, k], U[:, k]),
+            rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(
+            np.array(derivative)[:, k],
+            block.dynamics(0.1, X[:, k], U[:, k]), rtol=1e-14, atol=1e-14)
+
+
+def test_entries_unpack_floats_and_pass_arrays_of_columns():
+    from blocks._arrays import entries
+    values = entries(np.array([1.5, 2.0]))
+    assert values == [1.5, 2.0] and all(type(v) is float for v in values)
+    columns = np.arange(6.0).reshape(2, 3)
+    assert entries(columns) is columns

@@ -306,3 +306,109 @@ def test_initial_states_and_inputs_are_checked():
     with pytest.raises(ValueError, match='initial_state'):
         compiled.simulate_batch(TIMEPTS, V, np.zeros((2, compiled.nstates)),
                                 [{}, {}, {}])
+
+
+def test_time_points_of_the_response_are_checked_as_solve_ivp_does():
+    compiled = compile_loop(systems.pid_loop())
+    with pytest.raises(ValueError, match='within'):
+        compiled.simulate(TIMEPTS, V, t_eval=[0.0, TIMEPTS[-1] + 1.0])
+    with pytest.raises(ValueError, match='sorted'):
+        compiled.simulate(TIMEPTS, V, t_eval=[0.2, 0.1])
+    with pytest.raises(ValueError, match='1-dimensional'):
+        compiled.simulate(TIMEPTS, V, t_eval=[[0.1]])
+
+
+def test_without_time_points_the_response_is_at_the_solvers_steps():
+    loop = systems.pid_loop()
+    reference = ct.input_output_response(loop, TIMEPTS, V, t_eval=None,
+                                         **OPTIONS)
+    resp = compile_loop(loop).simulate(TIMEPTS, V, t_eval=None,
+                                       vectorized_jacobian=False, **OPTIONS)
+    np.testing.assert_array_equal(resp.t, reference.t)
+    assert_same_response(resp, reference, 1e-12)
+
+
+class _StopAt:
+    """A step check that records its calls and raises past a time."""
+
+    def __init__(self, t_stop):
+        self.t_stop, self.times = t_stop, []
+
+    def __call__(self, t, x):
+        self.times.append(t)
+        if t > self.t_stop:
+            raise ArithmeticError(f"stopped at {t}")
+
+
+@pytest.mark.parametrize('events', [False, True])
+def test_the_step_check_runs_after_every_step_and_may_stop_the_run(events):
+    # With solve_ivp's events (only its driver handles them) the check
+    # runs as one more event; the same steps either way.
+    compiled = compile_loop(systems.pid_loop())
+    kwargs = dict(OPTIONS['solve_ivp_kwargs'])
+    if events:
+        kwargs['events'] = lambda t, x: 1.0
+    check = _StopAt(np.inf)
+    steps = compiled.simulate(TIMEPTS, V, t_eval=None, step_check=check,
+                              solve_ivp_method='LSODA',
+                              solve_ivp_kwargs=kwargs)
+    assert check.times == list(steps.t)         # the start, then steps
+    with pytest.raises(ArithmeticError, match='stopped at'):
+        compiled.simulate(TIMEPTS, V, step_check=_StopAt(0.3),
+                          solve_ivp_method='LSODA', solve_ivp_kwargs=kwargs)
+
+
+@pytest.mark.parametrize('make_loop', [systems.adaptive_loop,
+                                       systems.pid_loop, user_loop])
+def test_the_jacobian_pattern_covers_every_nonzero_entry(make_loop):
+    """Entries outside the pattern derived from the diagram are zero."""
+    loop = make_loop()
+    compiled = compile_loop(loop)
+    n = loop.nstates
+    f = compiled.rhs(TIMEPTS, np.ones_like(TIMEPTS))
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        x = rng.normal(size=n)
+        f0 = f(0.3, x)
+        for j in range(n):
+            step = np.zeros(n)
+            step[j] = 1e-6
+            nonzero = f(0.3, x + step) != f0
+            assert not np.any(nonzero & ~compiled.pattern[:, j]), j
+    lower, upper = compiled.bands
+    rows, cols = np.nonzero(compiled.pattern)
+    assert lower == max(0, (rows - cols).max())
+    assert upper == max(0, (cols - rows).max())
+    if make_loop is systems.adaptive_loop:
+        # The monitor reads every state; the filters read the arm's angle.
+        assert compiled.bands == (n - 1, 12)
+
+
+def _refuses_a_start_off_zero(t, X):
+    """Checks the initial angles: a batch names its variants at fault."""
+    if t > 0:
+        return
+    off = np.flatnonzero(X[:, THETA] != 0.0)
+    if off.size and X.shape[0] > 1:
+        raise fast.VariantsFailedError(off, "starts off zero")
+    if off.size:
+        raise ArithmeticError("this variant starts off zero")
+
+
+THETA = systems.pid_loop().state_labels.index('arm_theta')
+
+
+def test_a_batch_step_check_names_the_variants_at_fault():
+    loop = systems.pid_loop()
+    compiled = compile_loop(loop)
+    # The variants differ in their initial angle only: 0, 0.1, 0.
+    x0 = np.zeros((3, loop.nstates))
+    x0[1, THETA] = 0.1
+    results = compiled.simulate_batch(
+        TIMEPTS, V, x0, [{}, {}, {}], batch_size=3, return_exceptions=True,
+        new_step_check=lambda: _refuses_a_start_off_zero, **OPTIONS)
+    assert isinstance(results[1], ArithmeticError)
+    assert not isinstance(results[0], Exception)
+    assert not isinstance(results[2], Exception)
+    log = compiled.batch_log
+    assert log[0]['outcome'] == 'failed' and log[1]['variants'] == [1]
