@@ -16,19 +16,30 @@ side in this process:
    file from the paper's equations, solved by `scipy.integrate.solve_ivp`
    (states only: it rebuilds no outputs);
 3. the fast path, `systems.fast.compile_loop(loop).simulate`, with its
-   broadcast finite-difference Jacobian and with LSODA's own;
-4. a sweep of plant variants (payload, friction, winding resistance),
-   one `simulate_batch` call, against the same variants run one by one.
+   broadcast finite-difference Jacobian and with LSODA's own, and
+   `systems.simulate` (the public call: checks, divergence guard, fast
+   path);
+4. a sweep of plant variants (payload, friction, winding resistance):
+   `systems.sweep` (chunks integrated together, the batch size chosen by
+   measurement), `systems.simulate_batch` with all variants in one
+   batch, and the same sweep one variant at a time (``batch_size=1``),
+   against one `systems.simulate`; ``--profile`` also splits the batch's
+   time between the right-hand side, the Jacobian and LSODA's own work.
 
-Each time is the best of ``--repeat`` runs (the machine is shared; ratios
-are taken between runs in this process).  Agreement is the largest
-difference over all outputs, each divided by max(1, its largest
-magnitude).  Sweep metrics (`systems.metrics`) are compared with those of
-separate fast runs, and on a few variants with python-control.
+Goals of issue 6: `systems.simulate` at most 1.5 times the hand-fused
+right-hand side, the sweep of 64 variants at most 6 times one
+`systems.simulate`.  Each time is the best of ``--repeat`` runs (the
+machine is shared; ratios are taken between runs in this process).
+Agreement is the largest difference over all outputs, each divided by
+max(1, its largest magnitude).  Sweep metrics (`systems.metrics`) are
+compared with those of separate runs, and on a few variants with
+python-control.
 """
 
 import argparse
+import cProfile
 import os
+import pstats
 import time
 
 import control as ct
@@ -152,6 +163,54 @@ def metric_disagreement(m1, m2):
     return worst
 
 
+def profile_batch(loop, timepts, v, variants, estimates):
+    """Where one batch of all variants spends its time (cProfile).
+
+    cProfile adds a cost per Python call, so the shares of Python code
+    (the right-hand side, the Jacobian) are somewhat inflated.
+    """
+    profiler = cProfile.Profile()
+    profiler.enable()
+    systems.simulate_batch(loop, timepts, v, variants, estimates=estimates,
+                           batch_size=len(variants))
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    total = sum(entry[2] for entry in stats.values())  # all own times
+
+    def own(name):
+        return sum(entry[2] for (_, _, func), entry in stats.items()
+                   if func == name)
+
+    def inclusive(name, path):
+        return sum(entry[3] for (file, _, func), entry in stats.items()
+                   if func == name and file.endswith(path))
+
+    # The batch's right-hand side is called through `counted` (which
+    # counts the calls) in `_run_group`, its Jacobian through `banded`.
+    calls = sum(entry[1] for (file, _, func), entry in stats.items()
+                if func == 'counted' and file.endswith('fast.py'))
+    parts = {
+        "LSODA's own work (Fortran, per step)":
+            own("<built-in method scipy.integrate._odepack.lsoda>"),
+        'right-hand side (block functions, dispatch)':
+            inclusive('counted', 'systems/fast.py'),
+        'finite-difference Jacobian (broadcast)':
+            inclusive('banded', 'systems/fast.py'),
+        'dense output at the time points':
+            inclusive('dense_output', 'ivp/base.py'),
+        'divergence guard': inclusive('check', 'systems/fast.py'),
+        'outputs rebuilt after the integration':
+            inclusive('_responses', 'systems/fast.py'),
+    }
+    print(f"  profile of one batch of {len(variants)} ({total:.2f} s under "
+          f"cProfile, about {calls} right-hand-side calls):")
+    for label, seconds in parts.items():
+        share = 100 * seconds / total
+        print(f"    {label:46s}{seconds:6.2f} s {share:5.1f} %")
+    rest = total - sum(parts.values())
+    print(f"    {'the rest':46s}{rest:6.2f} s {100 * rest / total:5.1f} %")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--repeat', type=int, default=3,
@@ -160,6 +219,8 @@ def main():
                         help='plant variants in the sweep (default 64)')
     parser.add_argument('--quick', action='store_true',
                         help='2 repeats, 16 variants')
+    parser.add_argument('--profile', action='store_true',
+                        help="split one batch's time (cProfile)")
     args = parser.parse_args()
     if args.quick:
         args.repeat, args.variants = 2, 16
@@ -195,6 +256,9 @@ def main():
             timepts, v, x0, **options),
         'fast_lsoda': lambda: fast.compile_loop(loop).simulate(
             timepts, v, x0, vectorized_jacobian=False, **options),
+        # 4. The public call (its defaults are these solver options).
+        'simulate': lambda: systems.simulate(loop, timepts, v,
+                                             estimates=estimates),
     }
     # Interleaved, so that each sees the same load; python-control (slow)
     # at most twice.
@@ -205,10 +269,11 @@ def main():
                 continue
             seconds, results[name] = best_of(1, run)
             times[name] = min(times[name], seconds)
-    t_ct, t_ref, t_fast, t_fast_lsoda = (
-        times[k] for k in ('ct', 'fused', 'fast', 'fast_lsoda'))
-    resp_ct, sol_ref, resp_fast, resp_lsoda = (
-        results[k] for k in ('ct', 'fused', 'fast', 'fast_lsoda'))
+    t_ct, t_ref, t_fast, t_fast_lsoda, t_simulate = (
+        times[k] for k in ('ct', 'fused', 'fast', 'fast_lsoda', 'simulate'))
+    resp_ct, sol_ref, resp_fast, resp_lsoda, resp_simulate = (
+        results[k] for k in ('ct', 'fused', 'fast', 'fast_lsoda',
+                             'simulate'))
     compiled = fast.compile_loop(loop)
     print(f"compiled: {compiled!r}")
 
@@ -219,7 +284,8 @@ def main():
             ('python-control input_output_response', t_ct),
             ('hand-fused numpy rhs + solve_ivp (states)', t_ref),
             ('fast simulate (broadcast FD Jacobian)', t_fast),
-            ('fast simulate (LSODA FD Jacobian)', t_fast_lsoda)]:
+            ('fast simulate (LSODA FD Jacobian)', t_fast_lsoda),
+            ('systems.simulate (checks, guard, fast path)', t_simulate)]:
         print(f"{label:46s}{seconds:10.3f}{seconds / t_ref:9.2f}"
               f"{seconds / t_ct:18.3f}")
     print("agreement with python-control (max |diff| / max(1, |signal|)):")
@@ -229,47 +295,66 @@ def main():
     print(f"  fast, LSODA Jacobian:     outputs "
           f"{disagreement(resp_ct.y, resp_lsoda.y):.1e}, states "
           f"{disagreement(resp_ct.x, resp_lsoda.x):.1e}")
+    print(f"  systems.simulate:         outputs "
+          f"{disagreement(resp_ct.y, resp_simulate.y):.1e}")
     print(f"  hand-fused:               states  "
           f"{disagreement(resp_ct.x, sol_ref.y):.1e}")
+    print(f"goal 1: systems.simulate / fused = {t_simulate / t_ref:.2f} "
+          f"(at most 1.5), outputs agree to "
+          f"{disagreement(resp_ct.y, resp_simulate.y):.1e} (at most 1e-6)")
 
-    # 4. A sweep of plant variants, batched and one by one.
+    # 4. A sweep of plant variants: together (as sweep does by default),
+    # all in one batch, and one at a time.
     variants = systems.random_variants(
         args.variants, seed=1, payload=(0.0, 3.0), friction=(0.5, 3.0),
         resistance=(0.8, 1.3))
-    t_batch, batch = best_of(max(1, args.repeat - 1), lambda: (
-        compiled.simulate_batch(timepts, v, x0, variants, **options)))
-    log = compiled.batch_log
-    start = time.perf_counter()
-    apart = [compiled.simulate(timepts, v, x0, params=dict(p), **options)
-             for p in variants]
-    t_apart = time.perf_counter() - start
-    worst_metric = max(metric_disagreement(systems.metrics(a),
-                                           systems.metrics(b))
-                       for a, b in zip(apart, batch, strict=True))
-    worst_signal = max(disagreement(a.y, b.y)
-                       for a, b in zip(apart, batch, strict=True))
+    loops = {'adaptive': loop}
+
+    def sweep(**kwargs):
+        return systems.sweep(loops, variants, timepts, v,
+                             estimates=estimates, progress=False, **kwargs)
+
+    sweeps = {'sweep': lambda: sweep(),
+              'one batch': lambda: systems.simulate_batch(
+                  loop, timepts, v, variants, estimates=estimates,
+                  batch_size=len(variants))}
+    times, results = dict.fromkeys(sweeps, np.inf), {}
+    for _ in range(max(1, args.repeat - 1)):
+        for name, run in sweeps.items():
+            seconds, results[name] = best_of(1, run)
+            times[name] = min(times[name], seconds)
+    t_apart, apart = best_of(1, lambda: sweep(batch_size=1))
+    records = results['sweep']
+    worst_metric = max(metric_disagreement(a['metrics'], b['metrics'])
+                       for a, b in zip(apart, records, strict=True))
+    worst_batch = max(metric_disagreement(a['metrics'],
+                                          systems.metrics(b))
+                      for a, b in zip(apart, results['one batch'],
+                                      strict=True))
     checked = [0, len(variants) // 2, len(variants) - 1]
     worst_ct = max(metric_disagreement(
         systems.metrics(ct.input_output_response(
             loop, timepts, v, x0, t_eval=timepts, params=dict(variants[k]),
-            **options)), systems.metrics(batch[k])) for k in checked)
+            **options)), records[k]['metrics']) for k in checked)
 
     print()
     print(f"sweep of {len(variants)} plant variants (payload x0..3, friction "
-          f"x0.5..3, resistance x0.8..1.3)")
-    print("  batches run: "
-          + ', '.join(f"{len(e['variants'])} {e['outcome']} "
-                      f"({e.get('elapsed', 0):.2f} s, {e.get('calls', 0)} "
-                      f"calls)" for e in log))
-    print(f"  simulate_batch            {t_batch:8.3f} s = "
-          f"{t_batch / t_fast:5.2f} x one fast simulate, "
-          f"{t_batch / t_ref:5.2f} x fused")
-    print(f"  fast simulate one by one  {t_apart:8.3f} s = "
-          f"{t_apart / t_fast:5.2f} x one fast simulate")
-    print(f"  batch vs separate runs: metrics {worst_metric:.1e} (relative),"
-          f" outputs {worst_signal:.1e}")
-    print(f"  batch vs python-control on variants {checked}: metrics "
+          f"x0.5..3, resistance x0.8..1.3), against one systems.simulate "
+          f"({t_simulate:.3f} s):")
+    for label, seconds in [
+            ('systems.sweep (default: batched)', times['sweep']),
+            ('systems.simulate_batch, one batch', times['one batch']),
+            ('systems.sweep, batch_size=1 (apart)', t_apart)]:
+        print(f"  {label:38s}{seconds:8.3f} s = "
+              f"{seconds / t_simulate:6.2f} x one simulate")
+    print(f"  metrics against separate runs: sweep {worst_metric:.1e}, one "
+          f"batch {worst_batch:.1e} (largest relative difference)")
+    print(f"  sweep against python-control on variants {checked}: metrics "
           f"{worst_ct:.1e}")
+    print(f"goal 2: sweep of {len(variants)} / one simulate = "
+          f"{times['sweep'] / t_simulate:.2f} (at most 6)")
+    if args.profile:
+        profile_batch(loop, timepts, v, variants, estimates)
 
     # 5. Variants that need very different step sizes: one with fast
     # adaptation (gamma_p = Gamma = 50) takes about ten times the steps

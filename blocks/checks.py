@@ -190,7 +190,9 @@ def apply_gain(Gamma, vector):
     Parameters
     ----------
     Gamma : float or array_like of shape (n,) or (n, n)
-        A gain in any form `gain_matrix` accepts (checked before).
+        A gain in any form `gain_matrix` accepts (checked before).  A 1-D
+        array of another length than n is one scalar gain per column of
+        the entries (variants integrated together, each with its own).
     vector : sequence of n scalars or n arrays of one shape
         The entries; arrays broadcast (a time or variant axis).
 
@@ -198,8 +200,10 @@ def apply_gain(Gamma, vector):
     -------
     list of n scalars or arrays
     """
-    if isinstance(Gamma, float | int) or np.ndim(Gamma) == 0:
+    n = len(vector)
+    if isinstance(Gamma, float | int) or np.ndim(Gamma) == 0 or (
+            np.ndim(Gamma) == 1 and np.shape(Gamma) != (n,)):
         return [Gamma * entry for entry in vector]  # common and cheapest
-    G = gain_matrix(Gamma, size=len(vector), check=False)
+    G = gain_matrix(Gamma, size=n, check=False)
     return [sum(G[row, col] * entry for col, entry in enumerate(vector))
-            for row in range(len(vector))]
+            for row in range(n)]

@@ -1041,18 +1041,19 @@ class CompiledLoop:
                            modes=modes)
         return all(mode == 'vector' for mode in modes.values())
 
-    def _run_group(self, group, T, U, x0s, params_list, t_eval, method,
+    def _run_group(self, group, T, U, t0, X0, params_list, t_eval, method,
                    kwargs, vectorized_jacobian, budget, new_step_check):
-        """Integrate the variants `group` together.
+        """Integrate the variants `group` together from `t0`, states `X0`.
 
-        Returns ``('done', soln)``, ``('aborted', stats)`` when `budget`
-        says running them apart would be cheaper, or ``('failed',
+        Returns ``('done', (t, y, stats))``, ``('aborted', stats, (t, y,
+        (t, y) last accepted))`` when `budget` says running them apart
+        would be cheaper (the solution so far is kept), or ``('failed',
         message, suspects)``.
         """
         B, n = len(group), self.nstates
         params = [_Params([params_list[v][b] for v in group])
                   for b in range(len(self._blocks))]
-        z0 = x0s[group].ravel()
+        z0 = X0.ravel()
         modes, jac_modes = {}, {}
         if B == 1:
             fun = self._scalar_rhs(T, U, params_list[group[0]])
@@ -1061,21 +1062,28 @@ class CompiledLoop:
         use_jac = vectorized_jacobian
         if use_jac is None and method in ('LSODA', 'BDF', 'Radau') \
                 and 'jac' not in kwargs:
-            use_jac = self._probe(T[0], x0s[group],
-                                  self._interpolate(T, U, T[0]), params,
-                                  n + 1, jac_modes)
+            use_jac = self._probe(t0, X0, self._interpolate(T, U, t0),
+                                  params, n + 1, jac_modes)
         options = self._group_options(method, kwargs, B, T, U, params,
                                       jac_modes, use_jac)
-        cost = _call_cost(fun, T[0], z0)
-        limit = None
+        cost = _call_cost(fun, t0, z0)
+        limit = pace = None
         if budget is not None:
             # In calls of the batch: running apart costs the pilot's calls
             # per variant, and a batched call costs `ratio` single calls
             # (both measured now, so that the machine's load cancels).
             ratio = cost / max(_call_cost(
-                self._scalar_rhs(T, U, params_list[group[0]]), T[0],
-                x0s[group[0]]), 1e-9)
-            limit = B * budget['calls'] / ratio
+                self._scalar_rhs(T, U, params_list[group[0]]), t0,
+                X0[0]), 1e-9)
+            pilot_t, pilot_calls = budget['history']
+            done = np.interp(t0, pilot_t, pilot_calls)   # before t0
+            remaining = 1 - done / max(budget['calls'], 1)
+            limit = B * (budget['calls'] - done) / ratio
+
+            def pace(t):
+                """The calls from t0 to t at which apart costs as much."""
+                return B * (np.interp(t, pilot_t, pilot_calls) - done) / ratio
+
             # A batch takes at least the step calls of a run alone, and
             # with the solver's differences one call per band diagonal per
             # Jacobian (n alone): if that reaches the limit it is not
@@ -1085,10 +1093,10 @@ class CompiledLoop:
                                        else 0)
             jacobians = 0 if 'jac' in options else \
                 (sum(self.bands) + 1) * budget['njev']
-            if steps + jacobians >= limit:
+            if (steps + jacobians) * remaining >= limit:
                 return 'aborted', {'elapsed': 0.0, 'calls': 0,
-                                   'progress': 0.0, 'call': cost}
-        calls = [0]
+                                   'progress': 0.0, 'call': cost}, None
+        calls, history = [0], [(t0, 0)]
 
         def counted(t, z):
             calls[0] += 1
@@ -1104,8 +1112,8 @@ class CompiledLoop:
         start = time.perf_counter()
         try:
             status, ts, ys, message, last, njev = _integrate(
-                counted, T[0], T[-1], z0, t_eval, method, options, limit,
-                calls, step_check=check)
+                counted, t0, T[-1], z0, t_eval, method, options, limit,
+                calls, step_check=check, pace=pace, history=history)
         except VariantsFailedError as error:
             if B == 1 and not isinstance(error, _NonFiniteError):
                 raise
@@ -1115,12 +1123,17 @@ class CompiledLoop:
                 raise
             return 'failed', f"{type(error).__name__}: {error}", []
         stats = {'elapsed': time.perf_counter() - start, 'calls': calls[0],
-                 'progress': (last[0] - T[0]) / (T[-1] - T[0]), 'call': cost,
+                 'progress': (last[0] - t0) / (T[-1] - t0), 'call': cost,
                  'njev': njev,
                  'jacobian': 'vectorized' if 'jac' in options and
-                 'jac' not in kwargs else 'solver'}
+                 'jac' not in kwargs else 'solver',
+                 'history': (np.array([t for t, _ in history]),
+                             np.array([c for _, c in history]))}
         if status == 'aborted':
-            return 'aborted', stats
+            # Calls a whole run would have taken, at the pilot's pace.
+            stats['projected'] = calls[0] * budget['calls'] / max(
+                np.interp(last[0], pilot_t, pilot_calls) - done, 1.0)
+            return 'aborted', stats, (ts, ys, last)
         if status == 'done' and not np.all(np.isfinite(ys)):
             status, message = 'failed', _not_finite(ts, ys)
         if status == 'failed':
@@ -1190,10 +1203,12 @@ class CompiledLoop:
             apart), the others together in batches of up to `max_batch`.
             A batch whose one call costs as much as its variants' calls
             alone (blocks that do not broadcast) is not started; a batch
-            that has cost, or after a quarter of the span is on course to
-            cost, more than running its variants apart is stopped.  Either
-            way the batch size is cut to what the measured call counts
-            and costs say is best, down to 1 (apart).
+            is stopped as soon as its calls so far cost a quarter more
+            than its variants' calls apart would have by then (at the
+            first variant's pace, past the first 2 % of the span), or
+            more than their whole runs apart.  Either way the batch size
+            is cut to what the measured call counts and costs say is
+            best, down to 1 (apart).
         max_batch : int, optional
             Largest batch the automatic choice tries.
         vectorized_jacobian : bool, optional
@@ -1236,6 +1251,10 @@ class CompiledLoop:
             queue = [[0], *[list(range(1, N))[k:k + max_batch]
                             for k in range(0, N - 1, max_batch)]]
         single = None           # measured cost of a run apart
+        # Where each variant's run stands: a batch stopped for its cost
+        # leaves its variants at its last step, from which they go on
+        # (what it integrated passed each variant's error test).
+        starts = {v: _Start(T[0], x0s[v]) for v in range(N)}
         self.batch_log = []
         while queue:
             group = queue.pop(0)
@@ -1243,30 +1262,42 @@ class CompiledLoop:
                 # No run apart measured yet (the pilot failed): one first.
                 queue.insert(0, group[1:])
                 group = group[:1]
+            start = starts[group[0]]
             budget = (single if auto and single and len(group) > 1
                       else None)
+            segment = t_eval if t_eval is None or start.t == T[0] \
+                else t_eval[t_eval > start.t]
             try:
                 outcome = self._run_group(
-                    group, T, U, x0s, params_list, t_eval, method, kwargs,
+                    group, T, U, start.t, np.array([starts[v].x
+                                                    for v in group]),
+                    params_list, segment, method, kwargs,
                     vectorized_jacobian, budget, new_step_check)
             except Exception as error:      # a block raised, run alone
                 outcome = ('error', error)
             kind = outcome[0]
-            entry = {'variants': list(group), 'outcome': kind}
+            entry = {'variants': list(group), 'outcome': kind,
+                     'start': start.t}
             if kind == 'done':
                 ts, ys, stats = outcome[1]
                 entry.update(stats)
+                ts, ys = _stitch(group, starts, ts, ys, self.nstates,
+                                 t_eval is None)
                 for v, resp in zip(group, self._responses(
                         group, ts, ys, T, U, params_list, variants),
                         strict=True):
                     results[v] = resp
-                if len(group) == 1 and single is None:
+                if len(group) == 1 and single is None and start.t == T[0]:
                     single = stats
             elif kind == 'aborted':
-                entry.update(outcome[1])
-                size = _smaller_batch(len(group), outcome[1], single)
-                rest = [v for g in [group, *queue] for v in g]
-                queue = [rest[k:k + size] for k in range(0, len(rest), size)]
+                stats, partial = outcome[1], outcome[2]
+                entry.update(stats)
+                if partial is not None and partial[2][0] > start.t:
+                    _keep(group, starts, partial, self.nstates,
+                          t_eval is None)
+                size = _smaller_batch(len(group), stats, single)
+                queue = _chunks(group + [v for g in queue for v in g],
+                                starts, size)
             elif len(group) > 1:            # failed: isolate the culprit
                 entry['message'] = outcome[1]
                 suspects = outcome[2]
@@ -1286,6 +1317,60 @@ class CompiledLoop:
         return results
 
 
+class _Start:
+    """Where a variant's run stands: time, state, solution pieces so far."""
+
+    def __init__(self, t, x, pieces=()):
+        self.t, self.x, self.pieces = t, x, list(pieces)
+
+
+def _keep(group, starts, partial, n, steps):
+    """Let the variants of a stopped batch go on from its last step.
+
+    `partial` is ``(t, y, (t, y) last)`` of the batch; with `steps` (no
+    time points asked) a continuation's first point repeats the last one.
+    """
+    ts, ys, (t_last, z_last) = partial
+    Z = z_last.reshape(len(group), n)
+    for k, v in enumerate(group):
+        piece_t, piece_y = ts, ys[k * n:(k + 1) * n]
+        if steps and starts[v].pieces:
+            piece_t, piece_y = piece_t[1:], piece_y[:, 1:]
+        starts[v] = _Start(t_last, Z[k].copy(),
+                           [*starts[v].pieces, (piece_t, piece_y)])
+
+
+def _stitch(group, starts, ts, ys, n, steps):
+    """The whole solution of a group: its pieces so far, then `ts`, `ys`.
+
+    The variants of a group share their start, hence their pieces' times.
+    """
+    pieces = starts[group[0]].pieces
+    if not pieces:
+        return ts, ys
+    if steps:
+        ts, ys = ts[1:], ys[:, 1:]
+    full_t = np.concatenate([t for t, _ in pieces] + [ts])
+    full_y = np.vstack([
+        np.hstack([starts[v].pieces[i][1] for i in range(len(pieces))]
+                  + [ys[k * n:(k + 1) * n]])
+        for k, v in enumerate(group)])
+    return full_t, full_y
+
+
+def _chunks(variants, starts, size):
+    """Batches of up to `size` variants that start at the same time.
+
+    Variants are integrated together only from a common start; the order
+    is kept within each start time.
+    """
+    by_start = {}
+    for v in variants:
+        by_start.setdefault(starts[v].t, []).append(v)
+    return [same[k:k + size] for same in by_start.values()
+            for k in range(0, len(same), size)]
+
+
 def _not_finite(t, y):
     """Message for a solution whose states stopped being finite.
 
@@ -1302,14 +1387,16 @@ def _smaller_batch(b, stats, single):
 
     Model, from the measurements: a batch of s variants needs
     ``(1 + (s - 1)*rho)`` times the calls of one run (``rho`` from the
-    stopped batch's projected call count: 0 if the variants share their
-    steps, 1 if none does), each costing ``w(s)`` times a single call
+    stopped batch's projected call count, ``projected`` in `stats` or
+    else linear in its progress: 0 if the variants share their steps, 1
+    if none does), each costing ``w(s)`` times a single call
     (linear between 1 and the stopped batch's measured ratio).  Returns
     the s < b with the least cost per variant, 1 if none beats a run apart.
     """
     if stats['calls'] == 0:         # stopped before it started
         return 1
-    projected = stats['calls'] / max(stats['progress'], 1e-3)
+    projected = stats.get('projected',
+                          stats['calls'] / max(stats['progress'], 1e-3))
     rho = max(0.0, (projected / single['calls'] - 1) / (b - 1))
     w_b = (stats['elapsed'] / stats['calls']) / (
         single['elapsed'] / single['calls'])
@@ -1338,7 +1425,7 @@ def _call_cost(fun, t, z, repeat=3):
 
 
 def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
-               calls=None, step_check=None):
+               calls=None, step_check=None, pace=None, history=None):
     """`solve_ivp`'s stepping loop, with a step check and a call limit.
 
     The same calls as ``solve_ivp(fun, (t0, tf), y0, t_eval=t_eval,
@@ -1347,8 +1434,9 @@ def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
     start and after every step (as solve_ivp calls an event; it may raise
     to stop the run).  With a `limit`, the run is stopped once
     ``calls[0]`` (its right-hand-side calls, counted by the caller)
-    exceeds it, or is on course to exceed 1.25 times it after a quarter of
-    the span.
+    exceeds it, or, past the first 2 % of the span, exceeds 1.25 times
+    ``pace(t)`` (the calls allowed by time t).  `history`, a list, gets
+    ``(t, calls[0])`` after every step.
 
     Returns ``(status, t, y, message, (t, y) last accepted, Jacobian
     evaluations)``, with status 'done', 'failed' or 'aborted' and the
@@ -1381,12 +1469,14 @@ def _integrate(fun, t0, tf, y0, t_eval, method, options, limit=None,
                 ts.append(t_eval[first:stop])
                 ys.append(solver.dense_output()(t_eval[first:stop]))
                 first = stop
+        if history is not None:
+            history.append((t, calls[0]))
         if solver.status == 'finished':
             break
         if limit is not None:
-            progress = (t - t0) / (tf - t0)
-            if calls[0] > limit or (progress >= 0.25 and
-                                    calls[0] > 1.25 * limit * progress):
+            early = (t - t0) < 0.005 * (tf - t0)
+            if calls[0] > limit or (not early and
+                                    calls[0] > 1.25 * pace(t)):
                 status = 'aborted'
                 break
     t_out = np.hstack(ts) if ts else np.empty(0)

@@ -412,3 +412,29 @@ def test_a_batch_step_check_names_the_variants_at_fault():
     assert not isinstance(results[2], Exception)
     log = compiled.batch_log
     assert log[0]['outcome'] == 'failed' and log[1]['variants'] == [1]
+
+
+def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped():
+    # One variant adapts fast and needs several times the steps of the
+    # others: the batch is stopped once it costs more than running its
+    # variants apart, and they go on from its last step, not from 0.
+    loop = systems.adaptive_loop(monitor=False)
+    compiled = compile_loop(loop)
+    x0 = initial_state(loop)
+    variants = [{}] * 15 + [{'gamma_p': 50.0, 'Gamma': 50.0}]
+    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, **OPTIONS)
+    log = compiled.batch_log
+    stopped = [e for e in log if e['outcome'] == 'aborted' and e['calls']]
+    assert stopped and stopped[0]['progress'] > 0
+    later = [e for e in log if e['start'] > 0]
+    assert later[0]['start'] == pytest.approx(
+        stopped[0]['progress'] * TIMEPTS[-1])         # its last step
+    done = sorted(v for e in log if e['outcome'] == 'done'
+                  for v in e['variants'])
+    assert done == list(range(len(variants)))
+    for k in (0, 15):
+        alone = compiled.simulate(TIMEPTS, V, x0, params=variants[k],
+                                  **OPTIONS)
+        np.testing.assert_array_equal(batch[k].t, TIMEPTS)
+        assert scaled_difference(alone.y, batch[k].y) <= 1e-5
+        assert scaled_difference(alone.x, batch[k].x) <= 1e-5
