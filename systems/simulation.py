@@ -13,7 +13,7 @@ from .errors import DivergenceError, SimulationError, UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
 __all__ = ['simulate', 'simulate_batch', 'validate_params',
-           'takes_estimates',
+           'validate_variants', 'takes_estimates',
            'DEFAULT_STEP_BUDGET', 'DEFAULT_SOLVER',
            'DEFAULT_TOLERANCES']
 
@@ -153,6 +153,35 @@ def validate_params(loop, params):
                                loop.params)
     for block in loop.syslist:
         check_params(block, params)
+
+
+def validate_variants(loop, variants, name=None):
+    """`validate_params` for each variant, naming the culprit's index.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+    variants : sequence of dict
+    name : str, optional
+        The loop's name in messages (its system name by default).
+
+    Raises
+    ------
+    UnknownNameError, ValueError, TypeError
+        As `validate_params`, the message giving the variant's index and
+        the loop.
+    """
+    name = loop.name if name is None else name
+    for index, variant in enumerate(variants):
+        try:
+            validate_params(loop, variant)
+        except UnknownNameError as error:
+            raise UnknownNameError(
+                f"parameter in variant {index} for loop '{name}'",
+                error.unknown, loop.params) from None
+        except (ValueError, TypeError) as error:
+            raise type(error)(f"variant {index} for loop '{name}': "
+                              f"{error}") from None
 
 
 def takes_estimates(loop):
@@ -329,15 +358,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
     """
     timepts, v = _time_and_setpoint(timepts, v)
     variants = [dict(variant or {}) for variant in variants]
-    for index, variant in enumerate(variants):
-        try:
-            validate_params(loop, variant)
-        except UnknownNameError as error:
-            raise UnknownNameError(
-                f"parameter in variant {index} of loop '{loop.name}'",
-                error.unknown, loop.params) from None
-        except (ValueError, TypeError) as error:
-            raise type(error)(f"variant {index}: {error}") from None
+    validate_variants(loop, variants)
     x0 = _initial_state(loop, estimates, initial_state)
     kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
     refused = sorted(fast.SOLVE_IVP_ONLY & set(kwargs))

@@ -8,13 +8,12 @@ from concurrent.futures import as_completed
 import cloudpickle
 import numpy as np
 
-from .errors import UnknownNameError
 from .metrics import metrics
 from .simulation import (
     simulate,
     simulate_batch,
     takes_estimates,
-    validate_params,
+    validate_variants,
 )
 
 __all__ = ['sweep', 'CHUNK', 'records_to_rows', 'write_csv', 'read_csv',
@@ -201,16 +200,7 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
     """
     loops, variants = dict(loops), list(variants)
     for name, loop in loops.items():
-        for index, variant in enumerate(variants):
-            try:
-                validate_params(loop, variant)
-            except UnknownNameError as error:
-                raise UnknownNameError(
-                    f"parameter in variant {index} for loop '{name}'",
-                    error.unknown, loop.params) from None
-            except (ValueError, TypeError) as error:
-                raise type(error)(f"variant {index} for loop '{name}': "
-                                  f"{error}") from None
+        validate_variants(loop, variants, name)
     timepts = np.asarray(timepts, dtype=float)
     measure = metrics if measure is None else measure
     if batch_size is not None and (int(batch_size) != batch_size
