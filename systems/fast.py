@@ -44,6 +44,11 @@ are called with arrays of shape ``(n, K)`` (a time or variant axis last)
 and, where they broadcast, once per block; each result is checked against
 per-column calls at a few columns, and a block that does not broadcast
 (or gives a different answer) is evaluated column by column instead.
+Once every block is found to broadcast, a batch's right-hand side takes
+the same direct path as a single run's, over all columns at once.
+Shared float parameters reach a broadcasting call as 0-d arrays (numpy
+multiplies an array by one in half the time it takes with a Python
+float).
 
 Batches
 -------
@@ -57,7 +62,9 @@ from the diagram.  LSODA's error test uses the weighted
 max norm, so every variant passes the test it would pass alone; the other
 solvers use an RMS norm over the whole batch, so their tolerances are
 divided by ``sqrt(B)``.  See `CompiledLoop.simulate_batch` for how the
-batch size is chosen.
+batch size is chosen: a batch found to cost more than running its
+variants apart is stopped early, and its variants go on from its last
+step (what it integrated passed each variant's error test).
 """
 
 import bisect
@@ -578,10 +585,10 @@ class CompiledLoop:
             ``f(t, x) -> ndarray`` (a new array each call).
         """
         T = self._times(timepts)
-        return self._scalar_rhs(T, self._inputs(inputs, T),
+        return self._direct_rhs(T, self._inputs(inputs, T),
                                 self.block_params(params))
 
-    def _scalar_rhs(self, T, U, bparams, columns=None):
+    def _direct_rhs(self, T, U, bparams, columns=None):
         """`rhs` with checked arrays and the blocks' parameter dicts.
 
         Built for as little Python work per call as possible: the outputs
@@ -870,7 +877,7 @@ class CompiledLoop:
             kwargs = self._group_options(
                 method, kwargs, 1, T, U, [_Params([p]) for p in bparams], {},
                 True)
-        fun = self._scalar_rhs(T, U, bparams)
+        fun = self._direct_rhs(T, U, bparams)
         if SOLVE_IVP_ONLY & set(kwargs):
             # Options only solve_ivp's driver knows: use it, the step
             # check then runs as an event (evaluated after every step).
@@ -940,7 +947,7 @@ class CompiledLoop:
 
         The first call decides with `_evaluate` which blocks broadcast
         (`modes`); if all do, later calls take the direct path of
-        `_scalar_rhs` over K columns (one call per block, no checks), and
+        `_direct_rhs` over K columns (one call per block, no checks), and
         return to `_evaluate` for a call where that raises.
         """
         input_at = self._input_at(T, U)
@@ -957,7 +964,7 @@ class CompiledLoop:
                                    only_needed=True, modes=modes)
             if not direct and all(m == 'vector' for m in modes.values()) \
                     and all(P.vector is not None for P in params):
-                direct.append(self._scalar_rhs(
+                direct.append(self._direct_rhs(
                     T, U, [P.vector for P in params], columns=K))
             return dX
 
@@ -1056,7 +1063,7 @@ class CompiledLoop:
         z0 = X0.ravel()
         modes, jac_modes = {}, {}
         if B == 1:
-            fun = self._scalar_rhs(T, U, params_list[group[0]])
+            fun = self._direct_rhs(T, U, params_list[group[0]])
         else:
             fun = self._batch_rhs(T, U, params, B, modes)
         use_jac = vectorized_jacobian
@@ -1073,7 +1080,7 @@ class CompiledLoop:
             # per variant, and a batched call costs `ratio` single calls
             # (both measured now, so that the machine's load cancels).
             ratio = cost / max(_call_cost(
-                self._scalar_rhs(T, U, params_list[group[0]]), t0,
+                self._direct_rhs(T, U, params_list[group[0]]), t0,
                 X0[0]), 1e-9)
             pilot_t, pilot_calls = budget['history']
             done = np.interp(t0, pilot_t, pilot_calls)   # before t0
