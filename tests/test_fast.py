@@ -414,7 +414,8 @@ def test_a_batch_step_check_names_the_variants_at_fault():
     assert log[0]['outcome'] == 'failed' and log[1]['variants'] == [1]
 
 
-def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped():
+@pytest.mark.parametrize('t_eval', ['T', None])
+def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped(t_eval):
     # One variant adapts fast and needs several times the steps of the
     # others: the batch is stopped once it costs more than running its
     # variants apart, and they go on from its last step, not from 0.
@@ -422,7 +423,8 @@ def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped():
     compiled = compile_loop(loop)
     x0 = initial_state(loop)
     variants = [{}] * 15 + [{'gamma_p': 50.0, 'Gamma': 50.0}]
-    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, **OPTIONS)
+    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, t_eval=t_eval,
+                                    **OPTIONS)
     log = compiled.batch_log
     stopped = [e for e in log if e['outcome'] == 'aborted' and e['calls']]
     assert stopped and stopped[0]['progress'] > 0
@@ -434,7 +436,14 @@ def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped():
     assert done == list(range(len(variants)))
     for k in (0, 15):
         alone = compiled.simulate(TIMEPTS, V, x0, params=variants[k],
-                                  **OPTIONS)
+                                  t_eval=t_eval, **OPTIONS)
+        if t_eval is None:      # at the solver's steps, pieced together
+            t = batch[k].t
+            assert t[0] == TIMEPTS[0] and t[-1] == TIMEPTS[-1]
+            assert np.all(np.diff(t) > 0)
+            assert scaled_difference(alone.x[:, -1:],
+                                     batch[k].x[:, -1:]) <= 1e-5
+            continue
         np.testing.assert_array_equal(batch[k].t, TIMEPTS)
         assert scaled_difference(alone.y, batch[k].y) <= 1e-5
         assert scaled_difference(alone.x, batch[k].x) <= 1e-5
