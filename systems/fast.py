@@ -78,7 +78,8 @@ import scipy.integrate
 import scipy.sparse
 
 __all__ = ['NotCompilableError', 'VariantsFailedError', 'CompiledLoop',
-           'compile_loop', 'OUTPUT_AND_UPDATE', 'SOLVE_IVP_ONLY']
+           'compile_loop', 'with_step_check', 'OUTPUT_AND_UPDATE',
+           'SOLVE_IVP_ONLY']
 
 #: Name of an optional block attribute: a function ``(t, x, u, params) ->
 #: (outputs, state derivative)`` equal to the block's outfcn and updfcn
@@ -175,12 +176,7 @@ class _Block:
         # `OUTPUT_AND_UPDATE`); python-control never calls it.
         both = getattr(sys, OUTPUT_AND_UPDATE, None)
         self.both = both if not self.linear and self.nx else None
-        self.source = None      # gather index or matrix, set by the loop
-
-    def output(self, t, x, u, params):
-        if self.out is None:
-            return x[:self.ny]
-        return self.out(t, x, u, params)
+        self.source = None      # (rows, None) or (None, matrix), by `_source`
 
 
 def _check_block(sys):
@@ -202,17 +198,20 @@ def _check_block(sys):
 
 def _gather(source, sig):
     """``rows @ sig`` for a source made by `_source`."""
-    kind, rows = source
-    return sig[rows] if kind == 'gather' else rows @ sig
+    rows, matrix = source
+    return sig[rows] if matrix is None else matrix @ sig
 
 
 def _source(rows, zero):
-    """How to compute ``rows @ sig``: a gather where rows pick one entry."""
+    """How to compute ``rows @ sig``: a gather where rows pick one entry.
+
+    Returns ``(indices, None)`` for a gather, ``(None, rows)`` otherwise.
+    """
     nonzero = rows != 0
     if np.all(nonzero.sum(axis=1) <= 1) and np.all(rows[nonzero] == 1):
-        return ('gather', np.where(nonzero.any(axis=1),
-                                   nonzero.argmax(axis=1), zero))
-    return ('matrix', rows)
+        return (np.where(nonzero.any(axis=1), nonzero.argmax(axis=1), zero),
+                None)
+    return (None, rows)
 
 
 def _sources(loop, blocks):
@@ -467,10 +466,10 @@ class CompiledLoop:
         signal = np.zeros((self._nsig, n), dtype=bool)  # signal -> states
 
         def inputs_of(block):
-            kind, rows = block.source
-            if kind == 'gather':
+            rows, matrix = block.source
+            if matrix is None:
                 return signal[rows]
-            return (rows != 0).astype(int) @ signal.astype(int) > 0
+            return (matrix != 0).astype(int) @ signal.astype(int) > 0
 
         for i in self._order:
             b = blocks[i]
@@ -607,11 +606,6 @@ class CompiledLoop:
         sig = np.zeros((self._nsig, *shape))
         inputs = sig[uext].T        # a view: assigning a list broadcasts
 
-        def reader(block):
-            """What gives the block's inputs: gather rows, or a matrix."""
-            kind, rows = block.source
-            return (rows, None) if kind == 'gather' else (None, rows)
-
         copied = [blocks[i] for i in self._rhs_outputs
                   if blocks[i].out is None]
         copy_to = np.array([k for b in copied
@@ -626,12 +620,12 @@ class CompiledLoop:
                 continue
             # A block without feedthrough gets zeros (its function does
             # not read them; python-control passes the current inputs).
-            rows, matrix = reader(b) if b.feedthrough else (
+            rows, matrix = b.source if b.feedthrough else (
                 np.full(b.nu, self._nsig - 1), None)
             outputs.append((b.ys, b.xs, b.both or b.out, b.both is not None,
                             bparams[i], rows, matrix))
         joint = {i for i in self._rhs_outputs if blocks[i].both is not None}
-        updates = [(b.xs, b.upd, bparams[b.index], *reader(b))
+        updates = [(b.xs, b.upd, bparams[b.index], *b.source)
                    for b in (blocks[i] for i in self._stateful)
                    if b.index not in joint]
 
@@ -882,10 +876,8 @@ class CompiledLoop:
             # Options only solve_ivp's driver knows: use it, the step
             # check then runs as an event (evaluated after every step).
             if step_check is not None:
-                events = kwargs.get('events') or []
-                kwargs['events'] = [_StepCheckEvent(step_check), *(
-                    events if isinstance(events, list | tuple)
-                    else [events])]
+                kwargs['events'] = with_step_check(step_check,
+                                                   kwargs.get('events'))
             soln = scipy.integrate.solve_ivp(
                 fun, (T[0], T[-1]), x0, t_eval=t_eval, method=method,
                 **kwargs)
@@ -1503,3 +1495,15 @@ class _StepCheckEvent:
     def __call__(self, t, y):
         self.step_check(t, y)
         return 1.0
+
+
+def with_step_check(step_check, events=None):
+    """solve_ivp's ``events``: `step_check` first, then the given ones.
+
+    solve_ivp evaluates every event at the start and once after every step
+    (within a step only to locate a sign change, which this one never has),
+    so the check runs where the fast path's own stepping loop runs it.
+    """
+    events = events or []
+    return [_StepCheckEvent(step_check),
+            *(events if isinstance(events, list | tuple) else [events])]

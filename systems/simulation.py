@@ -54,14 +54,10 @@ class _DivergenceGuard:
     """A per-step check of the solver's state.
 
     The fast path calls it after every step (``step_check``); for
-    python-control it runs as a solve_ivp event, which solve_ivp evaluates
-    once after every step (and within a step only to locate a sign change,
-    which this one never has).  Raising from here stops a diverging run at
-    the step where it left the bounds, instead of letting a stiff solver
-    grind for minutes.
+    python-control it runs as a solve_ivp event (`fast.with_step_check`).
+    Raising from here stops a diverging run at the step where it left the
+    bounds, instead of letting a stiff solver grind for minutes.
     """
-
-    terminal = False
 
     def __init__(self, loop, t0, tf, state_bounds, step_budget):
         bounds = np.full(loop.nstates, GENERIC_STATE_BOUND)
@@ -116,7 +112,6 @@ class _DivergenceGuard:
                     f"{self.budget:.3g} steps (raise step_budget for a run "
                     f"that is slow on purpose). {_LIKELY_CAUSES}")
             self.mark = (self.steps, t)
-        return 1.0
 
 
 def _law_state_offset(loop):
@@ -372,12 +367,10 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
                                 step_budget)
 
     new_guard()                                 # checks the bound names
-    try:
-        compiled = fast.compile_loop(loop)
-    except fast.NotCompilableError as error:
-        warnings.warn(f"fast path not applicable to '{loop.name}' "
-                      f"({error.reason}); simulating the variants one by "
-                      "one with python-control", stacklevel=2)
+    compiled = _compiled(
+        loop, 'simulating the variants one by one with python-control',
+        stacklevel=3)
+    if compiled is None:
         results = []
         for variant in variants:
             try:
@@ -432,6 +425,16 @@ def _simulation_error(loop, error):
                            f"{_LIKELY_CAUSES}")
 
 
+def _compiled(loop, fallback, stacklevel):
+    """`fast.compile_loop(loop)`, or None with a warning naming `fallback`."""
+    try:
+        return fast.compile_loop(loop)
+    except fast.NotCompilableError as error:
+        warnings.warn(f"fast path not applicable to '{loop.name}' "
+                      f"({error.reason}); {fallback}", stacklevel=stacklevel)
+        return None
+
+
 def _time_and_setpoint(timepts, v):
     """Checked time points and set-point arrays."""
     timepts = np.asarray(timepts, dtype=float)
@@ -457,22 +460,15 @@ def _integrate(loop, timepts, v, x0, params, method, kwargs, use_fast_path,
     loop; python-control gets it as a solve_ivp event (the same checks,
     with the event machinery's cost).
     """
-    if use_fast_path:
-        try:
-            compiled = fast.compile_loop(loop)
-        except fast.NotCompilableError as error:
-            warnings.warn(f"fast path not applicable to '{loop.name}' "
-                          f"({error.reason}); using python-control",
-                          stacklevel=3)
-        else:
-            return compiled.simulate(
-                timepts, v, x0, params=params, t_eval=timepts,
-                solve_ivp_method=method, solve_ivp_kwargs=kwargs,
-                step_check=guard)
-    user_events = kwargs.get('events', [])
-    kwargs = {**kwargs, 'events': [guard, *(
-        user_events if isinstance(user_events, list | tuple)
-        else [user_events])]}
+    compiled = _compiled(loop, 'using python-control', stacklevel=4) \
+        if use_fast_path else None
+    if compiled is not None:
+        return compiled.simulate(
+            timepts, v, x0, params=params, t_eval=timepts,
+            solve_ivp_method=method, solve_ivp_kwargs=kwargs,
+            step_check=guard)
+    kwargs = {**kwargs,
+              'events': fast.with_step_check(guard, kwargs.get('events'))}
     return ct.input_output_response(
         loop, timepts, v, x0, params=params, t_eval=timepts,
         solve_ivp_method=method, solve_ivp_kwargs=kwargs)
