@@ -361,14 +361,12 @@ def main():
     # of the others; the batch must not cost more than running apart.
     mixed = [{'gamma_p': 1.0, 'Gamma': 1.0}] * 6 + [
         {'gamma_p': 50.0, 'Gamma': 50.0}]
-    start = time.perf_counter()
-    compiled.simulate_batch(timepts, v, x0, mixed, **options)
-    t_mixed = time.perf_counter() - start
+    t_mixed, _ = best_of(args.repeat, lambda: compiled.simulate_batch(
+        timepts, v, x0, mixed, **options))
     log = compiled.batch_log
-    start = time.perf_counter()
-    for p in mixed:
+    t_mixed_apart, _ = best_of(args.repeat, lambda: [
         compiled.simulate(timepts, v, x0, params=p, **options)
-    t_mixed_apart = time.perf_counter() - start
+        for p in mixed])
     print()
     print(f"{len(mixed)} variants, one with about 10 times the steps "
           f"(gamma_p = Gamma = 50):")
