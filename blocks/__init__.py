@@ -1,16 +1,20 @@
 """Subsystems of the DC-motor-driven single-link arm and its controllers.
 
-Every factory returns a named ``control.NonlinearIOSystem`` whose signals
-connect by name in ``control.interconnect``.  Equation numbers refer to the
-seed paper (Petrov and Darmonski, after Kanellakopoulos, Krstic and
-Kokotovic's interlaced controller-observer design).
+Every factory returns a named `Block`, a ``control.NonlinearIOSystem``
+whose signals connect by name in ``control.interconnect`` and which
+declares what a simulation needs to know of it (`blocks.protocol`): its
+direct feedthrough, parameter rules, state bounds, the parameters it
+shares with other blocks on purpose, and its equations as a `Kernel`.
+Equation numbers refer to the seed paper (Petrov and Darmonski, after
+Kanellakopoulos, Krstic and Kokotovic's interlaced controller-observer
+design).
 """
 
 from ._interlaced import (
-                          ESTIMATE_SIGNALS,
-                          FILTER_SIGNALS,
-                          REFERENCE_SIGNALS,
-                          observer_p0,
+    ESTIMATE_SIGNALS,
+    FILTER_SIGNALS,
+    REFERENCE_SIGNALS,
+    observer_p0,
 )
 from .adaptive_law import adaptive_law
 from .angle_sensor import angle_sensor
@@ -20,12 +24,32 @@ from .ideal_current import ideal_current_source
 from .kfilters import kfilters
 from .monitor import lyapunov_monitor
 from .motor import motor
+from .naming import (
+    ParameterClashError,
+    check_parameter_clashes,
+    leaf_blocks,
+    parameter_names,
+    prefixed,
+)
 from .pid import pid_position_controller
+from .protocol import (
+    GAIN_3X3,
+    Block,
+    Declaration,
+    Expansion,
+    Kernel,
+    declaration,
+    jitable,
+    saturate,
+)
 from .reference_model import reference_model
 
 __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
-           'kfilters',
-           'lyapunov_monitor', 'motor', 'pi_current_controller',
+           'kfilters', 'lyapunov_monitor', 'motor', 'pi_current_controller',
            'pid_position_controller', 'reference_model',
            'ESTIMATE_SIGNALS', 'FILTER_SIGNALS', 'REFERENCE_SIGNALS',
-           'observer_p0']
+           'observer_p0',
+           'Block', 'Kernel', 'Expansion', 'Declaration', 'declaration',
+           'jitable', 'saturate', 'GAIN_3X3',
+           'ParameterClashError', 'check_parameter_clashes', 'leaf_blocks',
+           'parameter_names', 'prefixed']

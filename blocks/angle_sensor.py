@@ -1,9 +1,9 @@
 """Angle sensor: band-limited measurement noise and encoder quantization."""
 
-import control as ct
 import numpy as np
 
-from .checks import apply_rules, check_nonnegative, check_positive, with_rules
+from .checks import check_nonnegative, check_positive
+from .protocol import Block
 
 __all__ = ['angle_sensor']
 
@@ -98,7 +98,7 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
 
     Returns
     -------
-    NonlinearIOSystem
+    Block
         Static block: input ``theta`` [rad]; output ``theta_meas`` [rad];
         parameters ``noise_std`` and ``quantization``.
 
@@ -112,11 +112,10 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
         than ``1/bandwidth``.  The same rules apply to overrides of
         `noise_std` and `quantization` given to ``systems.simulate``.
     """
-    params = apply_rules(_RULES, noise_std=noise_std,
-                         quantization=quantization)
-    frequencies, amplitudes, phases = _noise_shape(
-        check_positive('bandwidth', bandwidth),
-        check_positive('duration', duration), _check_seed(seed))
+    bandwidth = check_positive('bandwidth', bandwidth)
+    duration = check_positive('duration', duration)
+    seed = _check_seed(seed)
+    frequencies, amplitudes, phases = _noise_shape(bandwidth, duration, seed)
 
     def output(t, x, u, params):
         noise_std, step = params['noise_std'], params['quantization']
@@ -128,6 +127,12 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
                 @ amplitudes)
         return [_quantized(theta, step)]
 
-    return with_rules(ct.nlsys(
-        None, output, inputs=['theta'], outputs=['theta_meas'],
-        params=params, name=name), _RULES)
+    # The noise lives in a closure over its shape, so there is no kernel
+    # (loops with this block run on the numpy fast path); its shape's
+    # arguments are declared as what, besides params, makes the block.
+    return Block(
+        None, None, output, inputs=['theta'], outputs=['theta_meas'],
+        params={'noise_std': noise_std, 'quantization': quantization},
+        name=name, rules=_RULES, feedthrough=True,
+        construction={'bandwidth': bandwidth, 'seed': seed,
+                      'duration': duration})

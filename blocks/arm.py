@@ -1,29 +1,24 @@
 """Mechanical part of the DC-motor-driven single-link arm."""
 
-import control as ct
 import numpy as np
 
-from .checks import (
-    apply_rules,
-    check_b0,
-    check_nonnegative,
-    with_bounds,
-    with_rules,
-)
+from .checks import check_b0, check_nonnegative
+from .protocol import Block, Kernel
 
-__all__ = ['arm']
+__all__ = ['arm', 'ARM_KERNEL']
 
 _RULES = {'a1': check_nonnegative, 'a2': check_nonnegative, 'b0': check_b0}
 #: 16 turns and 10,000 rpm: a single-link arm past these has run away.
 _BOUNDS = {'theta': 100.0, 'omega': 1e3}
 
 
-def _arm_update(t, x, u, params):
-    a1, a2, b0 = params['a1'], params['a2'], params['b0']
-    theta, omega = x
-    i = u[0]
+def _arm_update(t, theta, omega, i, a1, a2, b0):
     # Eq. (11): eta1' = eta2, eta2' = b0*i - a1*eta2 - a2*sin(eta1)
-    return [omega, b0 * i - a1 * omega - a2 * np.sin(theta)]
+    return omega, b0 * i - a1 * omega - a2 * np.sin(theta)
+
+
+#: The arm's equations; its outputs are its states.
+ARM_KERNEL = Kernel(params=('a1', 'a2', 'b0'), update=_arm_update)
 
 
 def arm(a1, a2, b0, *, name='arm'):
@@ -47,13 +42,14 @@ def arm(a1, a2, b0, *, name='arm'):
 
     Returns
     -------
-    NonlinearIOSystem
+    Block
         Input ``i`` [A]; outputs and states ``theta`` [rad], ``omega``
-        [rad/s]; parameters ``a1``, ``a2``, ``b0``.
+        [rad/s] (no feedthrough); parameters ``a1``, ``a2``, ``b0``, which
+        it shares with blocks that read the true plant (the teaching
+        monitor).
     """
-    params = apply_rules(_RULES, a1=a1, a2=a2, b0=b0)
-    block = ct.nlsys(
-        _arm_update, None, inputs=['i'], outputs=['theta', 'omega'],
-        states=['theta', 'omega'], params=params, name=name)
-    return with_bounds(with_rules(block, _RULES), _BOUNDS)
-
+    return Block(ARM_KERNEL, inputs=['i'], outputs=['theta', 'omega'],
+                 states=['theta', 'omega'],
+                 params={'a1': a1, 'a2': a2, 'b0': b0}, name=name,
+                 rules=_RULES, state_bounds=_BOUNDS,
+                 shared=('a1', 'a2', 'b0'))

@@ -8,11 +8,9 @@ a message that names the parameter and says what is allowed.
 import numpy as np
 
 __all__ = ['check_real', 'check_finite', 'check_limit', 'check_positive',
-           'check_nonnegative', 'check_nonzero', 'check_sign', 'check_b0',
-           'check_gain_matrix', 'check_any',
-           'gain_matrix', 'apply_gain', 'apply_rules', 'with_rules',
-           'with_bounds',
-           'check_params']
+           'check_nonnegative', 'check_nonzero', 'check_sign', 'check_flag',
+           'check_b0', 'check_gain_matrix', 'check_any', 'gain_matrix',
+           'apply_rules']
 
 
 def check_real(name, value):
@@ -100,37 +98,13 @@ def apply_rules(rules, **values):
     return {name: rules[name](name, value) for name, value in values.items()}
 
 
-def with_rules(block, rules):
-    """Attach the parameter rules to a block, so overrides are checked too.
-
-    python-control passes any value given at simulation time straight to
-    the update and output functions; `check_params` applies the same rules
-    as the factory did.
-    """
-    block.param_rules = dict(rules)
-    return block
-
-
-def with_bounds(block, bounds):
-    """Attach the magnitudes past which a block's states are meaningless.
-
-    A simulation whose state passes such a bound has diverged (see
-    `systems.simulate`); the bounds are far beyond any physical operation,
-    so that they never stop a meaningful run.
-    """
-    block.state_bounds = dict(bounds)
-    return block
-
-
-def check_params(block, params):
-    """Check the overrides in `params` that `block` has, by its rules.
-
-    Names the block does not have are ignored here (another block of the
-    loop may have them); parameters without a rule must be finite.
-    """
-    rules = getattr(block, 'param_rules', {})
-    for name in set(params) & set(block.params):
-        rules.get(name, check_any)(name, params[name])
+def check_flag(name, value):
+    """Return a switch as 1.0 (on) or 0.0 (off): True, False, 1 or 0."""
+    number = check_finite(name, value)
+    if number not in (0.0, 1.0):
+        raise ValueError(f"parameter '{name}' must be True/1 or False/0, "
+                         f"got {value!r}")
+    return number
 
 
 def check_sign(name, value):
@@ -182,28 +156,3 @@ def gain_matrix(Gamma, size=3, name='Gamma', check=True):
     if np.linalg.eigvalsh(G).min() <= 0:
         raise ValueError(f"parameter '{name}' must be positive definite")
     return G
-
-
-def apply_gain(Gamma, vector):
-    """``gain_matrix(Gamma) @ vector`` without building the matrix.
-
-    Parameters
-    ----------
-    Gamma : float or array_like of shape (n,) or (n, n)
-        A gain in any form `gain_matrix` accepts (checked before).  A 1-D
-        array of another length than n is one scalar gain per column of
-        the entries (variants integrated together, each with its own).
-    vector : sequence of n scalars or n arrays of one shape
-        The entries; arrays broadcast (a time or variant axis).
-
-    Returns
-    -------
-    list of n scalars or arrays
-    """
-    n = len(vector)
-    if isinstance(Gamma, float | int) or np.ndim(Gamma) == 0 or (
-            np.ndim(Gamma) == 1 and np.shape(Gamma) != (n,)):
-        return [Gamma * entry for entry in vector]  # common and cheapest
-    G = gain_matrix(Gamma, size=n, check=False)
-    return [sum(G[row, col] * entry for col, entry in enumerate(vector))
-            for row in range(n)]

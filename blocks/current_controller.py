@@ -1,53 +1,31 @@
 """PI controller that makes the armature current follow its command."""
 
-import control as ct
 import numpy as np
 
-from .checks import (
-    apply_rules,
-    check_limit,
-    check_positive,
-    with_bounds,
-    with_rules,
-)
+from .checks import check_limit, check_positive
+from .protocol import Block, Kernel, saturate
 
-__all__ = ['pi_current_controller']
+__all__ = ['pi_current_controller', 'PI_KERNEL']
 
 _RULES = {'kp': check_positive, 'Ti': check_positive, 'u_max': check_limit}
 #: Ten kilovolts of integrated voltage: no drive of this arm gets there.
 _BOUNDS = {'v03': 1e4}
 
 
-def _pi_terms(x, u, params):
-    """Error, unsaturated and saturated voltage, and v03'."""
-    kp, Ti, u_max = params['kp'], params['Ti'], params['u_max']
-    i_ref, i = u
+def _pi(t, v03, i_ref, i, kp, Ti, u_max):
+    """The drive's voltage ``u`` and the integrator's ``v03'``."""
     error = i_ref - i
     # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit.
-    voltage = kp * error + x[0]
-    if isinstance(voltage, float) and isinstance(u_max, float):
-        saturated = min(max(voltage, -u_max), u_max)    # scalar: cheapest
-    else:
-        saturated = np.minimum(np.maximum(voltage, -u_max), u_max)
+    voltage = kp * error + v03
+    u = saturate(voltage, u_max)
     # Eq. (17) in standard form, v03' = kp*(uc - eta3)/Ti; the
     # back-calculation term (zero while the drive is not saturated) stops
     # the integrator winding up.
-    return saturated, (kp * error + saturated - voltage) / Ti
+    return (u,), ((kp * error + u - voltage) / Ti,)
 
 
-def _pi_update(t, x, u, params):
-    return [_pi_terms(x, u, params)[1]]
-
-
-def _pi_output(t, x, u, params):
-    return [_pi_terms(x, u, params)[0]]
-
-
-def _pi_output_and_update(t, x, u, params):
-    """`_pi_output` and `_pi_update` from one call (see the adaptive law)."""
-    saturated, derivative = _pi_terms(x, u, params)
-    return [saturated], [derivative]
-
+#: The PI loop's equations: output and integrator from one call.
+PI_KERNEL = Kernel(params=('kp', 'Ti', 'u_max'), output_and_update=_pi)
 
 def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     """PI current controller of eq. (17), the inner loop of both designs.
@@ -82,13 +60,11 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
 
     Returns
     -------
-    NonlinearIOSystem
-        Inputs ``i_ref`` and ``i`` [A]; output ``u`` [V]; state ``v03``
-        [V]; parameters ``kp``, ``Ti``, ``u_max``.
+    Block
+        Inputs ``i_ref`` and ``i`` [A]; output ``u`` [V] (direct
+        feedthrough: the proportional term); state ``v03`` [V];
+        parameters ``kp``, ``Ti``, ``u_max``.
     """
-    params = apply_rules(_RULES, kp=kp, Ti=Ti, u_max=u_max)
-    block = ct.nlsys(
-        _pi_update, _pi_output, inputs=['i_ref', 'i'], outputs=['u'],
-        states=['v03'], params=params, name=name)
-    block.output_and_update = _pi_output_and_update
-    return with_bounds(with_rules(block, _RULES), _BOUNDS)
+    return Block(PI_KERNEL, inputs=['i_ref', 'i'], outputs=['u'],
+                 states=['v03'], params={'kp': kp, 'Ti': Ti, 'u_max': u_max},
+                 name=name, rules=_RULES, state_bounds=_BOUNDS)

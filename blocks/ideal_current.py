@@ -1,12 +1,16 @@
 """Ideal current source: the design's assumption that i follows i_ref."""
 
-import control as ct
+from .protocol import Block, Kernel
 
-__all__ = ['ideal_current_source']
+__all__ = ['ideal_current_source', 'IDEAL_CURRENT_KERNEL']
 
 
-def _pass_through(t, x, u, params):
-    return u
+def _pass_through(t, i_ref):
+    return (i_ref,)
+
+
+#: ``i = i_ref``: a static block with feedthrough.
+IDEAL_CURRENT_KERNEL = Kernel(output=_pass_through)
 
 
 def ideal_current_source(*, name='ideal_current'):
@@ -19,8 +23,9 @@ def ideal_current_source(*, name='ideal_current'):
 
     Returns
     -------
-    NonlinearIOSystem
-        Input ``i_ref`` [A]; output ``i`` [A]; no states, no parameters.
+    Block
+        Input ``i_ref`` [A]; output ``i`` [A] (direct feedthrough); no
+        states, no parameters.
     """
-    return ct.nlsys(None, _pass_through, inputs=['i_ref'],
-                    outputs=['i'], name=name)
+    return Block(IDEAL_CURRENT_KERNEL, inputs=['i_ref'], outputs=['i'],
+                 name=name)

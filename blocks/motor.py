@@ -1,28 +1,22 @@
 """Electrical part of the DC motor: the armature circuit."""
 
-import control as ct
+from .checks import check_finite, check_positive
+from .protocol import Block, Kernel
 
-from .checks import (
-    apply_rules,
-    check_finite,
-    check_positive,
-    with_bounds,
-    with_rules,
-)
-
-__all__ = ['motor']
+__all__ = ['motor', 'MOTOR_KERNEL']
 
 _RULES = {'a3': check_finite, 'a4': check_positive, 'a5': check_positive}
 #: A kiloampere: a hundred times the stall current of a 48 V drive.
 _BOUNDS = {'i': 1e3}
 
 
-def _motor_update(t, x, u, params):
-    a3, a4, a5 = params['a3'], params['a4'], params['a5']
-    i = x[0]
-    voltage, omega = u
+def _motor_update(t, i, u, omega, a3, a4, a5):
     # Text after eq. (16): eta3' = -a3*eta2 - a4*eta3 + a5*u
-    return [-a3 * omega - a4 * i + a5 * voltage]
+    return (-a3 * omega - a4 * i + a5 * u,)
+
+
+#: The armature circuit's equation; its output is its state.
+MOTOR_KERNEL = Kernel(params=('a3', 'a4', 'a5'), update=_motor_update)
 
 
 def motor(a3, a4, a5, *, name='motor'):
@@ -45,12 +39,10 @@ def motor(a3, a4, a5, *, name='motor'):
 
     Returns
     -------
-    NonlinearIOSystem
-        Inputs ``u`` [V] and ``omega`` [rad/s]; output and state ``i`` [A];
-        parameters ``a3``, ``a4``, ``a5``.
+    Block
+        Inputs ``u`` [V] and ``omega`` [rad/s]; output and state ``i`` [A]
+        (no feedthrough); parameters ``a3``, ``a4``, ``a5``.
     """
-    params = apply_rules(_RULES, a3=a3, a4=a4, a5=a5)
-    block = ct.nlsys(
-        _motor_update, None, inputs=['u', 'omega'], outputs=['i'],
-        states=['i'], params=params, name=name)
-    return with_bounds(with_rules(block, _RULES), _BOUNDS)
+    return Block(MOTOR_KERNEL, inputs=['u', 'omega'], outputs=['i'],
+                 states=['i'], params={'a3': a3, 'a4': a4, 'a5': a5},
+                 name=name, rules=_RULES, state_bounds=_BOUNDS)

@@ -1,30 +1,27 @@
 """Linear PID position controller, the baseline to compare against."""
 
-import control as ct
+from .checks import check_nonnegative, check_positive
+from .protocol import Block, Kernel
 
-from .checks import apply_rules, check_nonnegative, check_positive, with_rules
-
-__all__ = ['pid_position_controller']
+__all__ = ['pid_position_controller', 'PID_KERNEL']
 
 _RULES = {'pid_kp': check_nonnegative, 'pid_ki': check_nonnegative,
           'pid_kd': check_nonnegative, 'pid_tf': check_positive}
 
 
-def _pid_update(t, x, u, params):
-    pid_tf = params['pid_tf']
-    integral, theta_filtered = x
-    yr, theta = u
-    return [yr - theta, (theta - theta_filtered) / pid_tf]
-
-
-def _pid_output(t, x, u, params):
-    pid_kp, pid_ki = params['pid_kp'], params['pid_ki']
-    pid_kd, pid_tf = params['pid_kd'], params['pid_tf']
-    integral, theta_filtered = x
-    yr, theta = u
+def _pid(t, integral, theta_filtered, yr, theta, pid_kp, pid_ki, pid_kd,
+         pid_tf):
+    """The current command and the derivatives of the two states."""
+    error = yr - theta
     # (theta - theta_filtered)/tf is theta filtered by s/(tf*s + 1).
     theta_rate = (theta - theta_filtered) / pid_tf
-    return [pid_kp * (yr - theta) + pid_ki * integral - pid_kd * theta_rate]
+    i_ref = pid_kp * error + pid_ki * integral - pid_kd * theta_rate
+    return (i_ref,), (error, theta_rate)
+
+
+#: The PID's equations: command and states from one call.
+PID_KERNEL = Kernel(params=('pid_kp', 'pid_ki', 'pid_kd', 'pid_tf'),
+                    output_and_update=_pid)
 
 
 def pid_position_controller(pid_kp, pid_ki, pid_kd, pid_tf, *, name='pid'):
@@ -52,14 +49,13 @@ def pid_position_controller(pid_kp, pid_ki, pid_kd, pid_tf, *, name='pid'):
 
     Returns
     -------
-    NonlinearIOSystem
-        Inputs ``yr``, ``theta`` [rad]; output ``i_ref`` [A]; states
-        ``integral`` [rad s] and ``theta_filtered`` [rad]; parameters
-        ``pid_kp, pid_ki, pid_kd, pid_tf``.
+    Block
+        Inputs ``yr``, ``theta`` [rad]; output ``i_ref`` [A] (direct
+        feedthrough); states ``integral`` [rad s] and ``theta_filtered``
+        [rad]; parameters ``pid_kp, pid_ki, pid_kd, pid_tf``.
     """
-    params = apply_rules(_RULES, pid_kp=pid_kp, pid_ki=pid_ki,
-                         pid_kd=pid_kd, pid_tf=pid_tf)
-    return with_rules(ct.nlsys(
-        _pid_update, _pid_output, inputs=['yr', 'theta'], outputs=['i_ref'],
-        states=['integral', 'theta_filtered'], params=params, name=name),
-        _RULES)
+    return Block(PID_KERNEL, inputs=['yr', 'theta'], outputs=['i_ref'],
+                 states=['integral', 'theta_filtered'],
+                 params={'pid_kp': pid_kp, 'pid_ki': pid_ki,
+                         'pid_kd': pid_kd, 'pid_tf': pid_tf},
+                 name=name, rules=_RULES)

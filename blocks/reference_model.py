@@ -1,34 +1,24 @@
 """Second-order reference model that turns a set-point into a trajectory."""
 
-import control as ct
+from .checks import check_positive
+from .protocol import Block, Kernel
 
-from .checks import apply_rules, check_positive, with_rules
-
-__all__ = ['reference_model']
+__all__ = ['reference_model', 'REFERENCE_KERNEL']
 
 _RULES = {'lam1': check_positive, 'lam2': check_positive}
 
 
-def _reference_terms(x, u, params):
-    lam1, lam2 = params['lam1'], params['lam2']
-    x1d, x2d = x
+def _reference(t, x1d, x2d, v, lam1, lam2):
+    """Outputs ``yr, yr', yr''`` and the derivatives of ``x1d, x2d``."""
     # Eq. (16): x1d' = x2d, x2d' = -lam2*x2d - lam1*x1d + lam1*v
-    return x1d, x2d, -lam2 * x2d - lam1 * x1d + lam1 * u[0]
-
-
-def _reference_update(t, x, u, params):
-    return list(_reference_terms(x, u, params)[1:])
-
-
-def _reference_output(t, x, u, params):
+    x2d_dot = -lam2 * x2d - lam1 * x1d + lam1 * v
     # Text after eq. (16): yr = x1d, yr' = x2d, yr'' = x2d'
-    return list(_reference_terms(x, u, params))
+    return (x1d, x2d, x2d_dot), (x2d, x2d_dot)
 
 
-def _reference_output_and_update(t, x, u, params):
-    """`_reference_output` and `_reference_update` from one call."""
-    terms = _reference_terms(x, u, params)
-    return list(terms), list(terms[1:])
+#: The reference model's equations (yr'' reads v: feedthrough).
+REFERENCE_KERNEL = Kernel(params=('lam1', 'lam2'),
+                          output_and_update=_reference)
 
 
 def reference_model(lam1, lam2, *, name='reference'):
@@ -49,15 +39,13 @@ def reference_model(lam1, lam2, *, name='reference'):
 
     Returns
     -------
-    NonlinearIOSystem
+    Block
         Input ``v`` [rad] (desired angle); outputs ``yr`` [rad], ``yr_dot``
-        [rad/s], ``yr_ddot`` [rad/s^2]; states ``x1d``, ``x2d``;
-        parameters ``lam1``, ``lam2``.
+        [rad/s], ``yr_ddot`` [rad/s^2] (only ``yr_ddot`` reads ``v`` at the
+        same instant); states ``x1d``, ``x2d``; parameters ``lam1``,
+        ``lam2``.
     """
-    params = apply_rules(_RULES, lam1=lam1, lam2=lam2)
-    block = ct.nlsys(
-        _reference_update, _reference_output, inputs=['v'],
-        outputs=['yr', 'yr_dot', 'yr_ddot'], states=['x1d', 'x2d'],
-        params=params, name=name)
-    block.output_and_update = _reference_output_and_update
-    return with_rules(block, _RULES)
+    return Block(REFERENCE_KERNEL, inputs=['v'],
+                 outputs=['yr', 'yr_dot', 'yr_ddot'], states=['x1d', 'x2d'],
+                 params={'lam1': lam1, 'lam2': lam2}, name=name,
+                 rules=_RULES, feedthrough={'yr_ddot': ['v']})

@@ -77,6 +77,9 @@ import numpy as np
 import scipy.integrate
 import scipy.sparse
 
+from blocks import declaration
+from blocks.protocol import entries
+
 __all__ = ['NotCompilableError', 'VariantsFailedError', 'CompiledLoop',
            'compile_loop', 'with_step_check', 'OUTPUT_AND_UPDATE',
            'SOLVE_IVP_ONLY']
@@ -148,6 +151,20 @@ def _reads_input(outfcn):
     return False
 
 
+def _fused(sys):
+    """``(t, x, u, params) -> (outputs, derivatives)`` from a fused kernel."""
+    own = declaration(sys)
+    kernel = own.kernel
+    if kernel is None or kernel.output_and_update is None:
+        return None
+    both, pack = kernel.output_and_update, own.pack
+
+    def fused(t, x, u, params):
+        return both(t, *entries(x), *entries(u), *pack(params))
+
+    return fused
+
+
 class _Block:
     """One block of the loop: its slices, functions and wiring."""
 
@@ -169,13 +186,11 @@ class _Block:
             self.upd = sys.updfcn if self.nx else None
             # python-control: no output function means outputs = states.
             self.out = sys.outfcn
-            self.feedthrough = self.out is not None and (
-                self.nx == 0 or _reads_input(self.out))
-        # Optional: outputs and state derivative from one call, for a
-        # block whose two functions share costly terms (see
-        # `OUTPUT_AND_UPDATE`); python-control never calls it.
-        both = getattr(sys, OUTPUT_AND_UPDATE, None)
-        self.both = both if not self.linear and self.nx else None
+            self.feedthrough = declaration(sys).has_feedthrough
+        # Outputs and state derivative from one call, for a block whose
+        # kernel computes both together (it has feedthrough, so it is
+        # called once its inputs are final); python-control never calls it.
+        self.both = _fused(sys) if not self.linear and self.nx else None
         self.source = None      # (rows, None) or (None, matrix), by `_source`
 
 

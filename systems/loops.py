@@ -133,10 +133,13 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
         loop_outputs = list(_LOOP_OUTPUTS)
     reference = blocks.reference_model(gains['lam1'], gains['lam2'])
     loop_outputs += [s for s in outputs if s not in loop_outputs]
-    return ct.interconnect(
-        [reference, *controller, *plant_blocks,
-         *([] if sensor is None else [sensor]), *extra_blocks],
-        inputs=['v'], outputs=loop_outputs, name=name)
+    parts = [reference, *controller, *plant_blocks,
+             *([] if sensor is None else [sensor]), *extra_blocks]
+    blocks.check_parameter_clashes(parts)
+    # params={}: each block keeps its own parameters (python-control would
+    # otherwise merge them into one dict, the last block winning a name).
+    return ct.interconnect(parts, inputs=['v'], outputs=loop_outputs,
+                           params={}, name=name)
 
 
 def adaptive_loop(ideal_current=False, *, plant=None, gains=None,

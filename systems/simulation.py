@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 
 import blocks
-from blocks.checks import check_b0, check_finite, check_params
+from blocks.checks import check_b0, check_finite
 
 from . import fast
 from .errors import DivergenceError, SimulationError, UnknownNameError
@@ -63,7 +63,7 @@ class _DivergenceGuard:
         bounds = np.full(loop.nstates, GENERIC_STATE_BOUND)
         for block, offset in zip(loop.syslist, loop.state_offset,
                                  strict=True):
-            for state, bound in getattr(block, 'state_bounds', {}).items():
+            for state, bound in blocks.declaration(block).state_bounds.items():
                 bounds[offset + block.state_labels.index(state)] = bound
         unknown = sorted(set(state_bounds) - set(loop.state_labels))
         if unknown:
@@ -142,12 +142,15 @@ def validate_params(loop, params):
         (e.g. a gain that is not positive, ``Gamma`` not symmetric positive
         definite, ``b0 == 0``, anything not finite), naming the parameter.
     """
-    unknown = sorted(set(params) - set(loop.params))
+    names = blocks.parameter_names(loop)
+    unknown = sorted(set(params) - names)
     if unknown:
         raise UnknownNameError(f"parameter of loop '{loop.name}'", unknown,
-                               loop.params)
-    for block in loop.syslist:
-        check_params(block, params)
+                               names)
+    for block in blocks.leaf_blocks(loop.syslist):
+        rules = blocks.declaration(block)
+        for name in set(params) & set(block.params):
+            rules.rule(name)(name, params[name])
 
 
 def validate_variants(loop, variants, name=None):
@@ -173,7 +176,7 @@ def validate_variants(loop, variants, name=None):
         except UnknownNameError as error:
             raise UnknownNameError(
                 f"parameter in variant {index} for loop '{name}'",
-                error.unknown, loop.params) from None
+                error.unknown, blocks.parameter_names(loop)) from None
         except (ValueError, TypeError) as error:
             raise type(error)(f"variant {index} for loop '{name}': "
                               f"{error}") from None

@@ -6,7 +6,9 @@ import pytest
 
 import blocks
 import systems
-from blocks.checks import apply_gain, gain_matrix
+from blocks._interlaced import gain_product, inverse_quadratic
+from blocks.checks import gain_matrix
+from blocks.protocol import GAIN_3X3
 from systems import NOMINAL_PLANT, UnknownNameError, simulate
 
 TIMEPTS = np.linspace(0, 0.5, 101)
@@ -40,7 +42,7 @@ def nominal_blocks():
     ('adaptive_law', ['theta', 'yr', 'yr_dot', 'yr_ddot',
                       *blocks.FILTER_SIGNALS],
      ['i_ref', 'n1', 'n2', 'a1_hat', 'a2_hat', 'b0_hat', 'p_hat'],
-     ['c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p', 'Gamma', 'sign_b0']),
+     ['c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p', 'Gamma', 'sign_b0', 'adapt']),
     ('pid', ['yr', 'theta'], ['i_ref'],
      ['pid_kp', 'pid_ki', 'pid_kd', 'pid_tf']),
     ('monitor', None, ['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
@@ -244,16 +246,25 @@ def test_adaptation_gain_scalar_and_vector_forms(Gamma, diagonal):
 @pytest.mark.parametrize('Gamma', [2.0, [1.0, 2.0, 3.0],
                                    [[2.0, 0.5, 0.0], [0.5, 1.0, 0.2],
                                     [0.0, 0.2, 3.0]]])
-def test_apply_gain_is_the_matrix_product_and_broadcasts(Gamma):
+def test_gain_entries_product_and_inverse_form_are_the_matrix_ones(Gamma):
+    """Gamma as nine kernel scalars gives gain_matrix's product and inverse.
+
+    Each variant's Gamma is nine scalars, so a batch of any number of
+    variants cannot be mistaken for one matrix.
+    """
     rng = np.random.default_rng(3)
+    entries = GAIN_3X3.expand(Gamma)
+    matrix = gain_matrix(Gamma)
+    np.testing.assert_array_equal(np.reshape(entries, (3, 3)), matrix)
     vector = rng.normal(size=3)
-    expected = gain_matrix(Gamma) @ vector
-    np.testing.assert_allclose(apply_gain(Gamma, tuple(vector)),
-                               expected, rtol=1e-15)
+    np.testing.assert_allclose(gain_product(*entries, *vector),
+                               matrix @ vector, rtol=1e-15)
+    np.testing.assert_allclose(inverse_quadratic(*entries, *vector),
+                               vector @ np.linalg.solve(matrix, vector),
+                               rtol=1e-14)
     columns = rng.normal(size=(3, 5))
-    np.testing.assert_allclose(
-        np.array(apply_gain(Gamma, tuple(columns))),
-        gain_matrix(Gamma) @ columns, rtol=1e-14)
+    np.testing.assert_allclose(np.array(gain_product(*entries, *columns)),
+                               matrix @ columns, rtol=1e-14)
 
 
 def test_sign_of_b0_must_be_plus_or_minus_one():

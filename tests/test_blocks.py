@@ -176,44 +176,84 @@ def test_pi_with_ti_equal_to_l_over_r_makes_the_current_a_first_order_lag():
                                1.5 * (1 - np.exp(-kp * a5 * t)), atol=1e-8)
 
 
-FUSED_BLOCKS = {
+KERNEL_BLOCKS = {
     'adaptive law': lambda: blocks.adaptive_law(
         5.0, 5.0, 20.0, 100.0, 1.0, 1.0, np.diag([1.0, 2.0, 3.0])),
     'adaptive law, scalar Gamma': lambda: blocks.adaptive_law(
         5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0),
+    'adaptive law, frozen': lambda: blocks.adaptive_law(
+        5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0, adapt=False),
     'PI current loop': lambda: blocks.pi_current_controller(25.0, 0.005),
     'PI current loop, limited': lambda: blocks.pi_current_controller(
         25.0, 0.005, u_max=0.5),
     'reference model': lambda: blocks.reference_model(16.0, 8.0),
+    'arm': lambda: blocks.arm(1.2, 30.0, 40.0),
+    'motor': lambda: blocks.motor(36.0, 200.0, 40.0),
+    'filters': lambda: blocks.kfilters(20.0, 100.0),
+    'monitor': lambda: blocks.lyapunov_monitor(
+        1.2, 30.0, 40.0, 5.0, 5.0, 20.0, 100.0, 1.0, 1.0,
+        np.diag([1.0, 2.0, 3.0])),
+    'PID': lambda: blocks.pid_position_controller(10.0, 5.0, 1.0, 0.002),
+    'ideal current': blocks.ideal_current_source,
 }
 
 
-@pytest.mark.parametrize('name', list(FUSED_BLOCKS))
-def test_output_and_update_equal_the_two_functions(name):
-    """The fast path's one-call form of a block gives the same numbers."""
-    block = FUSED_BLOCKS[name]()
+@pytest.mark.parametrize('name', list(KERNEL_BLOCKS))
+def test_kernel_broadcasts_over_columns_as_each_column_alone(name):
+    """One kernel serves floats and arrays: columns equal separate calls.
+
+    python-control calls the block's functions (thin wrappers of its
+    kernel) with 1-D arrays; the fast path calls the kernel over a time or
+    variant axis.  Each column must be what the block gives alone.
+    """
+    block = KERNEL_BLOCKS[name]()
+    own = blocks.declaration(block)
+    kernel, packed = own.kernel, own.pack(block.params)
     rng = np.random.default_rng(0)
-    x, u = rng.normal(size=block.nstates), rng.normal(size=block.ninputs)
-    outputs, derivative = block.output_and_update(0.1, x, u, block.params)
-    np.testing.assert_array_equal(outputs, block.output(0.1, x, u))
-    np.testing.assert_array_equal(derivative, block.dynamics(0.1, x, u))
-    # Over an axis of columns (what the fast path's batches pass), each
-    # column as alone.
     X = rng.normal(size=(block.nstates, 5))
     U = rng.normal(size=(block.ninputs, 5))
-    outputs, derivative = block.output_and_update(0.1, X, U, block.params)
+    if kernel.output_and_update is not None:
+        outputs, derivative = kernel.output_and_update(0.1, *X, *U, *packed)
+    else:
+        derivative = kernel.update(0.1, *X, *U, *packed) \
+            if kernel.update else ()
+        outputs = X if kernel.output is None else kernel.output(
+            0.1, *X, *(U if kernel.feedthrough else ()), *packed)
+    outputs = np.broadcast_to(np.array(outputs), (block.noutputs, 5))
     for k in range(5):
         np.testing.assert_allclose(
-            np.array(outputs)[:, k], block.output(0.1, X[:, k], U[:, k]),
+            outputs[:, k], block.output(0.1, X[:, k], U[:, k]),
             rtol=1e-14, atol=1e-14)
-        np.testing.assert_allclose(
-            np.array(derivative)[:, k],
-            block.dynamics(0.1, X[:, k], U[:, k]), rtol=1e-14, atol=1e-14)
+        if block.nstates:
+            np.testing.assert_allclose(
+                np.array(derivative)[:, k],
+                block.dynamics(0.1, X[:, k], U[:, k]), rtol=1e-14,
+                atol=1e-14)
 
 
 def test_entries_unpack_floats_and_pass_arrays_of_columns():
-    from blocks._arrays import entries
+    from blocks.protocol import entries
     values = entries(np.array([1.5, 2.0]))
     assert values == [1.5, 2.0] and all(type(v) is float for v in values)
     columns = np.arange(6.0).reshape(2, 3)
     assert entries(columns) is columns
+
+
+def test_frozen_law_keeps_its_estimates_and_drops_their_derivatives():
+    """adapt=False: zero estimate derivatives, and the command of the law
+    with those derivatives (and p_hat's term in beta2) set to zero."""
+    rng = np.random.default_rng(2)
+    x = np.array([0.2, 20.0, 30.0, 1 / 30.0])
+    u = rng.normal(size=12)
+    adaptive = blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0)
+    frozen = blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0,
+                                 adapt=False)
+    np.testing.assert_array_equal(frozen.dynamics(0.0, x, u), np.zeros(4))
+    # The same law switched off at simulation time, by its parameter.
+    np.testing.assert_array_equal(
+        adaptive.output(0.0, x, u, params={'adapt': 0}),
+        frozen.output(0.0, x, u))
+    assert adaptive.output(0.0, x, u)[0] != frozen.output(0.0, x, u)[0]
+    with pytest.raises(ValueError, match="'adapt'"):
+        blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0,
+                            adapt=0.5)

@@ -1,0 +1,487 @@
+"""The block protocol: what a block declares about itself.
+
+A simulation needs to know more about a block than python-control
+records: which of its outputs read which of its inputs (direct
+feedthrough; it decides the order in which a diagram can be evaluated),
+which values its parameters may take, past which magnitude its states are
+meaningless, which parameter names it shares with other blocks on
+purpose, and, for the compiled path, its equations in a form numba
+compiles.  `Block` is a `control.NonlinearIOSystem` that carries these as
+one `Declaration`; python-control uses it unchanged.
+
+For any other python-control system `declaration` gives the conservative
+reading, as Drake's systems framework does for an undeclared port:
+nothing is guessed from a function's code.  A block without an output
+function (outputs = states) has no feedthrough; a linear block has it
+where its ``D`` is nonzero; every other output function is taken to read
+every input.
+
+Kernels
+-------
+A `Kernel` holds a block's equations once, as functions of scalar
+arguments that return tuples: ``t``, then the states, then (for an update,
+or an output with feedthrough) the inputs, then the parameters, each by
+name.  The same function runs on Python floats (python-control's calls,
+through the thin wrappers `Block` makes), broadcasts over arrays of
+signals (a time or variant axis) and compiles with numba (the compiled
+path).  It may call numpy's elementwise functions (``np.sin``, ...),
+arithmetic, and helpers marked with `jitable`; nothing else.
+"""
+
+import inspect
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from .checks import check_any, gain_matrix
+
+__all__ = ['Kernel', 'Expansion', 'Block', 'Declaration', 'declaration',
+           'jitable', 'saturate', 'JITABLE', 'PRIMITIVES', 'entries',
+           'GAIN_3X3']
+
+#: Helpers that kernels call, in plain Python here and compiled by the
+#: compiled path (which registers them with numba when it first runs).
+JITABLE = []
+
+#: Kernel primitives: Python implementation -> scalar implementation the
+#: compiled path gives numba (see `saturate`).
+PRIMITIVES = {}
+
+
+def jitable(function):
+    """Mark a helper that kernels call, so that the compiled path can too.
+
+    Returns `function` unchanged: in Python it costs nothing.  It must
+    obey the kernel rules (scalar arguments, arithmetic, numpy's
+    elementwise functions, other `jitable` helpers, a tuple or a number
+    returned).
+    """
+    JITABLE.append(function)
+    return function
+
+
+def _saturate_scalar(value, limit):
+    return min(max(value, -limit), limit)
+
+
+def saturate(value, limit):
+    """``value`` clipped to ``[-limit, limit]`` (a kernel primitive).
+
+    On Python floats the builtins (five times cheaper than numpy's ufuncs
+    on scalars), on arrays numpy's; the compiled path uses the scalar form.
+    """
+    if isinstance(value, float) and isinstance(limit, float):
+        return _saturate_scalar(value, limit)
+    return np.minimum(np.maximum(value, -limit), limit)
+
+
+PRIMITIVES[saturate] = _saturate_scalar
+
+
+def entries(signals):
+    """The entries of a state or input vector, ready to unpack.
+
+    A 1-D array gives Python floats (arithmetic on them costs about a
+    third of numpy scalars'); a 2-D array (signals over a time or variant
+    axis) gives its rows.
+    """
+    return signals.tolist() if getattr(signals, 'ndim', 2) == 1 else signals
+
+
+@dataclass(frozen=True)
+class Expansion:
+    """A parameter that a kernel receives as several scalar arguments.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The kernel's argument names for the entries, in order.
+    expand : callable
+        ``expand(value) -> tuple of floats`` (as many as `names`), from
+        the parameter's value as the block's ``params`` hold it.
+    """
+
+    names: tuple
+    expand: Callable
+
+
+def _gain_entries(value):
+    if np.ndim(value) == 0:
+        g = float(value)
+        return (g, 0.0, 0.0, 0.0, g, 0.0, 0.0, 0.0, g)
+    return tuple(gain_matrix(value, check=False).ravel().tolist())
+
+
+#: A 3x3 gain (a scalar, a 3-vector for the diagonal or a matrix) as its
+#: nine entries ``G11, G12, ..., G33``, row by row.
+GAIN_3X3 = Expansion(tuple(f'{name}{r}{c}' for name in ('G',)
+                           for r in (1, 2, 3) for c in (1, 2, 3)),
+                     _gain_entries)
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A block's equations as scalar-argument functions returning tuples.
+
+    Give either `output_and_update` (outputs and state derivatives from one
+    call, for a block with feedthrough whose two phases share their
+    terms), or `update` and `output` separately (`output` None: the
+    outputs are the states).
+
+    Parameters
+    ----------
+    params : tuple of str
+        Names of the block parameters the kernel takes, in its argument
+        order (after the signals).
+    update : callable, optional
+        ``update(t, *states, *inputs, *params) -> tuple`` of the state
+        derivatives.
+    output : callable, optional
+        ``output(t, *states, *inputs, *params) -> tuple`` of the outputs;
+        without inputs, ``output(t, *states, *params)``, when
+        `feedthrough` is False.
+    output_and_update : callable, optional
+        ``(t, *states, *inputs, *params) -> (outputs, derivatives)``.
+    feedthrough : bool, optional
+        Whether `output` takes the inputs (True unless given; False where
+        `output` is None).
+    expansions : dict, optional
+        Parameter name to `Expansion`, for parameters that the kernel
+        takes as several scalars (``Gamma`` as its nine entries).
+    """
+
+    params: tuple = ()
+    update: Callable = None
+    output: Callable = None
+    output_and_update: Callable = None
+    feedthrough: bool = None
+    expansions: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.output_and_update is not None:
+            if self.update is not None or self.output is not None:
+                raise ValueError("give a kernel either output_and_update "
+                                 "or update and output, not both")
+            if self.feedthrough is False:
+                raise ValueError("a kernel with output_and_update reads "
+                                 "its inputs: it has feedthrough")
+            feedthrough = True
+        elif self.output is None:
+            if self.feedthrough:
+                raise ValueError("a kernel without an output function "
+                                 "(outputs = states) has no feedthrough")
+            feedthrough = False
+        else:
+            feedthrough = (True if self.feedthrough is None
+                           else bool(self.feedthrough))
+        object.__setattr__(self, 'feedthrough', feedthrough)
+        object.__setattr__(self, 'params', tuple(self.params))
+        object.__setattr__(self, 'expansions', dict(self.expansions))
+        unknown = set(self.expansions) - set(self.params)
+        if unknown:
+            raise ValueError(f"expansions of parameters the kernel does not "
+                             f"take: {sorted(unknown)}")
+
+    @property
+    def argument_params(self):
+        """The kernel's parameter argument names, expansions expanded."""
+        names = []
+        for name in self.params:
+            expansion = self.expansions.get(name)
+            names += [name] if expansion is None else list(expansion.names)
+        return tuple(names)
+
+    def pack(self, values):
+        """Parameter values (in `params` order) as the kernel's scalars."""
+        packed = []
+        for name, value in zip(self.params, values, strict=True):
+            expansion = self.expansions.get(name)
+            if expansion is None:
+                packed.append(float(value))
+            else:
+                packed += expansion.expand(value)
+        return tuple(packed)
+
+    @property
+    def functions(self):
+        """The kernel's functions that are given, by role."""
+        return {role: fn for role, fn in (
+            ('update', self.update), ('output', self.output),
+            ('output_and_update', self.output_and_update)) if fn is not None}
+
+
+@dataclass(frozen=True)
+class Declaration:
+    """What a block declares about itself (or is assumed to, see `declared`).
+
+    Attributes
+    ----------
+    feedthrough : ndarray of bool, shape (noutputs, ninputs)
+        Entry (j, k): output j may depend on input k at the same instant.
+    declared : bool
+        False where the block declares nothing and `feedthrough` is the
+        conservative reading of `declaration`.
+    rules : dict
+        Parameter name to its check ``rule(name, value) -> value``; a
+        parameter without a rule must be finite where numeric.
+    state_bounds : dict
+        State name to the magnitude past which the block's state is
+        meaningless (a simulation past it has diverged).
+    shared : frozenset of str
+        Parameter names the block shares with other blocks on purpose
+        (the same quantity: equal values are required).
+    construction : dict
+        Construction arguments that determine the block's behaviour but
+        live outside ``params`` (a noise seed, say), JSON types only.
+    kernel : Kernel or None
+        The block's equations for the compiled path.
+    kernel_params : tuple of str
+        The block's parameter names that fill the kernel's `params`.
+    """
+
+    feedthrough: np.ndarray
+    declared: bool = True
+    rules: Mapping = field(default_factory=dict)
+    state_bounds: Mapping = field(default_factory=dict)
+    shared: frozenset = frozenset()
+    construction: Mapping = field(default_factory=dict)
+    kernel: Kernel = None
+    kernel_params: tuple = ()
+
+    @property
+    def has_feedthrough(self):
+        """Whether any output may read any input."""
+        return bool(self.feedthrough.any())
+
+    def rule(self, name):
+        """The check of parameter `name` (`check_any` without one)."""
+        return self.rules.get(name, check_any)
+
+    def pack(self, params):
+        """The kernel's scalar parameter arguments from a params dict."""
+        return self.kernel.pack([params[name] for name in self.kernel_params])
+
+
+def _feedthrough_matrix(value, outputs, inputs, name):
+    """A declared feedthrough as a (noutputs, ninputs) boolean matrix."""
+    ny, nu = len(outputs), len(inputs)
+    if isinstance(value, bool | np.bool_):
+        return np.full((ny, nu), bool(value))
+    if isinstance(value, Mapping):
+        matrix = np.zeros((ny, nu), dtype=bool)
+        for output, read in value.items():
+            if output not in outputs:
+                raise ValueError(f"block '{name}': feedthrough names output "
+                                 f"{output!r}, which it does not have")
+            for signal in read:
+                if signal not in inputs:
+                    raise ValueError(
+                        f"block '{name}': feedthrough of {output!r} names "
+                        f"input {signal!r}, which it does not have")
+                matrix[outputs.index(output), inputs.index(signal)] = True
+        return matrix
+    raise TypeError(f"block '{name}': feedthrough must be True, False or a "
+                    f"dict output -> inputs read, got {value!r}")
+
+
+def _check_signature(function, role, expected, name):
+    """The kernel function takes `expected` arguments (names where given)."""
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):
+        return                    # a builtin or compiled function
+    arguments = list(signature.parameters)
+    if len(arguments) != len(expected) or any(
+            p.kind not in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+            for p in signature.parameters.values()):
+        raise TypeError(
+            f"block '{name}': kernel {role} must take {len(expected)} "
+            f"positional arguments ({', '.join(expected)}), it takes "
+            f"({', '.join(arguments)})")
+    for given, wanted in zip(arguments, expected, strict=True):
+        if wanted.isidentifier() and given != wanted:
+            raise TypeError(
+                f"block '{name}': kernel {role} takes ({', '.join(arguments)})"
+                f"; expected ({', '.join(expected)}): arguments are t, the "
+                "states, the inputs and the parameters, by name and in order")
+
+
+def _wrappers(kernel, pack, nx):
+    """python-control's updfcn and outfcn calling the kernel."""
+    both, update, output = (kernel.output_and_update, kernel.update,
+                            kernel.output)
+    if both is not None:
+        def updfcn(t, x, u, params):
+            return both(t, *entries(x), *entries(u), *pack(params))[1]
+
+        def outfcn(t, x, u, params):
+            return both(t, *entries(x), *entries(u), *pack(params))[0]
+
+        return (updfcn if nx else None), outfcn
+    updfcn = outfcn = None
+    if update is not None:
+        def updfcn(t, x, u, params):
+            return update(t, *entries(x), *entries(u), *pack(params))
+    if output is not None and kernel.feedthrough:
+        def outfcn(t, x, u, params):
+            return output(t, *entries(x), *entries(u), *pack(params))
+    elif output is not None:
+        def outfcn(t, x, u, params):
+            return output(t, *entries(x), *pack(params))
+    return updfcn, outfcn
+
+
+class Block(ct.NonlinearIOSystem):
+    """A python-control block that declares what a simulation needs to know.
+
+    Either give a `kernel` (the block's equations; its python-control
+    update and output functions are then thin wrappers calling it) or, for
+    a block whose equations cannot be a kernel, `updfcn` and `outfcn` as
+    for `control.nlsys`, with the declarations.
+
+    Parameters
+    ----------
+    kernel : Kernel, optional
+        The block's equations.
+    updfcn, outfcn : callable, optional
+        python-control's functions ``(t, x, u, params)``, without a kernel.
+    inputs, outputs, states : list of str
+        Signal names, as for `control.nlsys`.
+    params : dict
+        Parameter values (checked by `rules` first).
+    name : str
+        System name.
+    feedthrough : bool or dict, optional
+        Which inputs an output reads at the same instant: True (all reach
+        all), False (none) or ``{output: [inputs]}``.  With a kernel it
+        follows the kernel (a dict may refine it); without one it must be
+        given unless `outfcn` is None (outputs = states: none).
+    rules : dict, optional
+        Parameter name to ``rule(name, value) -> checked value``; applied
+        to `params` here and to every override at simulation time.
+    state_bounds : dict, optional
+        State name to the magnitude past which the state is meaningless.
+    shared : iterable of str, optional
+        Parameter names shared with other blocks on purpose (the same
+        physical quantity or gain); any other parameter name that two
+        blocks of a loop both have is refused as a clash.
+    construction : dict, optional
+        Construction arguments outside ``params`` (JSON types), part of
+        what identifies the block's behaviour (a study's record key).
+    kernel_params : dict, optional
+        Kernel parameter name to the block's parameter name, where they
+        differ (`blocks.prefixed` renames a block's parameters so).
+    """
+
+    def __init__(self, kernel=None, updfcn=None, outfcn=None, *, inputs,
+                 outputs, states=None, params=None, name=None,
+                 feedthrough=None, rules=None, state_bounds=None, shared=(),
+                 construction=None, kernel_params=None):
+        params = dict(params or {})
+        rules = dict(rules or {})
+        for key in params:
+            params[key] = rules.get(key, check_any)(key, params[key])
+        inputs, outputs = list(inputs), list(outputs)
+        states = list(states or [])
+        if kernel is not None:
+            if updfcn is not None or outfcn is not None:
+                raise TypeError(f"block '{name}': give a kernel or "
+                                "updfcn/outfcn, not both")
+            mapping = dict(kernel_params or {})
+            names = tuple(mapping.get(k, k) for k in kernel.params)
+            missing = [n for n in names if n not in params]
+            if missing:
+                raise ValueError(f"block '{name}': the kernel takes "
+                                 f"parameters {missing} that params lacks")
+            self._check_kernel(kernel, states, inputs, outputs, name)
+            updfcn, outfcn = _wrappers(kernel, lambda p: kernel.pack(
+                [p[n] for n in names]), len(states))
+            declared = kernel.feedthrough if feedthrough is None \
+                else feedthrough
+        else:
+            names = ()
+            if feedthrough is None and outfcn is not None:
+                raise TypeError(
+                    f"block '{name}': declare its feedthrough (True, False "
+                    "or which inputs each output reads)")
+            declared = bool(outfcn is not None) if feedthrough is None \
+                else feedthrough
+        super().__init__(updfcn, outfcn, inputs=inputs, outputs=outputs,
+                         states=states or None, params=params, name=name)
+        matrix = _feedthrough_matrix(declared, outputs, inputs, self.name)
+        if kernel is not None and matrix.any() and not kernel.feedthrough:
+            raise ValueError(f"block '{self.name}': its kernel's output does "
+                             "not take inputs, so it has no feedthrough")
+        if outfcn is None and matrix.any():
+            raise ValueError(f"block '{self.name}': outputs = states cannot "
+                             "have feedthrough")
+        bounds = dict(state_bounds or {})
+        unknown = sorted(set(bounds) - set(states))
+        if unknown:
+            raise ValueError(f"block '{self.name}': bounds of states it does "
+                             f"not have: {unknown}")
+        for label, bound in bounds.items():
+            if not bound > 0:
+                raise ValueError(f"block '{self.name}': bound of {label!r} "
+                                 f"must be positive, got {bound!r}")
+        shared = frozenset(shared)
+        unknown = sorted(shared - set(params))
+        if unknown:
+            raise ValueError(f"block '{self.name}': shares parameters it "
+                             f"does not have: {unknown}")
+        self.declaration = Declaration(
+            feedthrough=matrix, declared=True, rules=rules,
+            state_bounds=bounds, shared=shared,
+            construction=dict(construction or {}), kernel=kernel,
+            kernel_params=names)
+
+    @staticmethod
+    def _check_kernel(kernel, states, inputs, outputs, name):
+        params = list(kernel.argument_params)
+        signals = ['t', *states, *inputs, *params]
+        if kernel.output_and_update is not None:
+            _check_signature(kernel.output_and_update, 'output_and_update',
+                             signals, name)
+            return
+        if kernel.update is not None:
+            _check_signature(kernel.update, 'update', signals, name)
+        elif states:
+            raise TypeError(f"block '{name}': its kernel has no update for "
+                            f"its states {states}")
+        if kernel.output is None:
+            if list(outputs) != list(states):
+                raise TypeError(f"block '{name}': a kernel without output "
+                                "needs outputs equal to the states")
+        else:
+            _check_signature(kernel.output, 'output',
+                             ['t', *states, *inputs, *params]
+                             if kernel.feedthrough
+                             else ['t', *states, *params], name)
+
+
+def declaration(sys):
+    """The `Declaration` of any python-control system.
+
+    A `Block` gives its own.  Any other system gets the conservative
+    reading (``declared`` False): no rules, bounds or shared names, no
+    kernel, and feedthrough from what python-control itself says: none for
+    a block without an output function, its ``D`` matrix for a linear
+    block, every input to every output otherwise (an interconnect
+    included).
+    """
+    own = getattr(sys, 'declaration', None)
+    if isinstance(own, Declaration):
+        return own
+    ny, nu = sys.noutputs, sys.ninputs
+    if isinstance(sys, ct.StateSpace) and not isinstance(
+            sys, ct.InterconnectedSystem):
+        matrix = np.asarray(sys.D, dtype=float) != 0
+    elif isinstance(sys, ct.NonlinearIOSystem) and getattr(
+            sys, 'outfcn', None) is None:
+        matrix = np.zeros((ny, nu), dtype=bool)
+    else:
+        matrix = np.ones((ny, nu), dtype=bool)
+    return Declaration(feedthrough=matrix.reshape(ny, nu), declared=False)
+
