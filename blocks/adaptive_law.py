@@ -141,4 +141,8 @@ def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
         # The estimates are outputs as they are: only the command and the
         # correction read the inputs.
         feedthrough={out: _INPUTS for out in ('i_ref', 'n1', 'n2')},
-        shared=_SHARED)
+        shared=_SHARED, causes=(
+            "the wrong sign_b0", "adaptive-law gains far outside sane "
+            "ranges (c1, c2, k1, k2, d1, gamma_p, Gamma)",
+            "initial estimates far from the plant (a b0 estimate near "
+            "zero or of the wrong sign)"))

@@ -52,4 +52,6 @@ def arm(a1, a2, b0, *, name='arm'):
                  states=['theta', 'omega'],
                  params={'a1': a1, 'a2': a2, 'b0': b0}, name=name,
                  rules=_RULES, state_bounds=_BOUNDS,
-                 shared=('a1', 'a2', 'b0'))
+                 shared=('a1', 'a2', 'b0'), causes=(
+                     "plant parameters (a1, a2, b0) far from any arm the "
+                     "controller was designed for",))

@@ -67,4 +67,6 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     """
     return Block(PI_KERNEL, inputs=['i_ref', 'i'], outputs=['u'],
                  states=['v03'], params={'kp': kp, 'Ti': Ti, 'u_max': u_max},
-                 name=name, rules=_RULES, state_bounds=_BOUNDS)
+                 name=name, rules=_RULES, state_bounds=_BOUNDS, causes=(
+                     "a current loop too slow or too aggressive for the "
+                     "position controller (kp, Ti)",))

@@ -58,4 +58,6 @@ def pid_position_controller(pid_kp, pid_ki, pid_kd, pid_tf, *, name='pid'):
                  states=['integral', 'theta_filtered'],
                  params={'pid_kp': pid_kp, 'pid_ki': pid_ki,
                          'pid_kd': pid_kd, 'pid_tf': pid_tf},
-                 name=name, rules=_RULES)
+                 name=name, rules=_RULES, causes=(
+                     "PID gains that destabilize the loop (pid_kp, pid_ki, "
+                     "pid_kd, pid_tf)",))

@@ -239,6 +239,9 @@ class Declaration:
         The block's equations for the compiled path.
     kernel_params : tuple of str
         The block's parameter names that fill the kernel's `params`.
+    causes : tuple of str
+        What, in this block, typically makes a simulation of a loop with
+        it diverge (said in the error that reports the divergence).
     """
 
     feedthrough: np.ndarray
@@ -249,6 +252,7 @@ class Declaration:
     construction: Mapping = field(default_factory=dict)
     kernel: Kernel = None
     kernel_params: tuple = ()
+    causes: tuple = ()
 
     @property
     def has_feedthrough(self):
@@ -373,12 +377,15 @@ class Block(ct.NonlinearIOSystem):
     kernel_params : dict, optional
         Kernel parameter name to the block's parameter name, where they
         differ (`blocks.prefixed` renames a block's parameters so).
+    causes : iterable of str, optional
+        Likely causes of a divergence that lie in this block (e.g. "the
+        wrong sign_b0"), for the error that reports one.
     """
 
     def __init__(self, kernel=None, updfcn=None, outfcn=None, *, inputs,
                  outputs, states=None, params=None, name=None,
                  feedthrough=None, rules=None, state_bounds=None, shared=(),
-                 construction=None, kernel_params=None):
+                 construction=None, kernel_params=None, causes=()):
         params = dict(params or {})
         rules = dict(rules or {})
         for key in params:
@@ -435,7 +442,7 @@ class Block(ct.NonlinearIOSystem):
             feedthrough=matrix, declared=True, rules=rules,
             state_bounds=bounds, shared=shared,
             construction=dict(construction or {}), kernel=kernel,
-            kernel_params=names)
+            kernel_params=names, causes=tuple(causes))
 
     @staticmethod
     def _check_kernel(kernel, states, inputs, outputs, name):

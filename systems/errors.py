@@ -1,6 +1,7 @@
 """Errors raised by the toolbox where python-control would stay silent."""
 
-__all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError']
+__all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError',
+           'AlgebraicLoopError', 'FeedthroughError']
 
 
 class UnknownNameError(KeyError):
@@ -27,3 +28,34 @@ class SimulationError(RuntimeError):
 class DivergenceError(SimulationError):
     """A simulation whose states ran past physically meaningful bounds,
     became non-finite, or stopped advancing in time."""
+
+
+class AlgebraicLoopError(SimulationError):
+    """Signals of a loop that have no consistent values at an instant.
+
+    A cycle of direct-feedthrough paths whose fixed-point sweeps (as
+    python-control evaluates it) do not settle.
+
+    Attributes
+    ----------
+    blocks : list of str
+        Names of the blocks of the cycle.
+    """
+
+    def __init__(self, message, blocks=()):
+        super().__init__(message)
+        self.blocks = list(blocks)
+
+
+class FeedthroughError(ValueError):
+    """A block declared without feedthrough whose outputs read its inputs.
+
+    Attributes
+    ----------
+    block : str
+        The block's name.
+    """
+
+    def __init__(self, message, block):
+        super().__init__(message)
+        self.block = block
