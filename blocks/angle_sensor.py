@@ -133,6 +133,6 @@ def angle_sensor(noise_std=0.0, bandwidth=20.0, quantization=0.0, seed=0,
     return Block(
         None, None, output, inputs=['theta'], outputs=['theta_meas'],
         params={'noise_std': noise_std, 'quantization': quantization},
-        name=name, rules=_RULES, feedthrough=True,
+        name=name, rules=_RULES, feedthrough=True, vectorized=True,
         construction={'bandwidth': bandwidth, 'seed': seed,
                       'duration': duration})

@@ -174,7 +174,8 @@ def prefixed(block, prefix, names=None):
                                     strict=True)},
             rules={forward.get(k, k): r for k, r in own.rules.items()},
             state_bounds=own.state_bounds, shared=own.shared - set(names),
-            construction=own.construction, causes=own.causes, **signals)
+            construction=own.construction, causes=own.causes,
+            vectorized=own.vectorized, **signals)
         if own.kernel is None:
             return Block(None, updfcn, outfcn, **common)
         return Block(own.kernel, kernel_params={

@@ -242,6 +242,12 @@ class Declaration:
     causes : tuple of str
         What, in this block, typically makes a simulation of a loop with
         it diverge (said in the error that reports the divergence).
+    vectorized : bool
+        Whether the block's python-control functions broadcast over a
+        trailing axis of columns (states and inputs of shape (n, K), ``t``
+        a float or K times), so that a simulation may evaluate many time
+        points or variants in one call.  A kernel always does; a plain
+        python-control block is taken not to.
     """
 
     feedthrough: np.ndarray
@@ -253,6 +259,7 @@ class Declaration:
     kernel: Kernel = None
     kernel_params: tuple = ()
     causes: tuple = ()
+    vectorized: bool = False
 
     @property
     def has_feedthrough(self):
@@ -380,12 +387,17 @@ class Block(ct.NonlinearIOSystem):
     causes : iterable of str, optional
         Likely causes of a divergence that lie in this block (e.g. "the
         wrong sign_b0"), for the error that reports one.
+    vectorized : bool, optional
+        Without a kernel: whether `updfcn` and `outfcn` broadcast over a
+        trailing axis of columns (see `Declaration.vectorized`); False
+        unless given.  A kernel block always does.
     """
 
     def __init__(self, kernel=None, updfcn=None, outfcn=None, *, inputs,
                  outputs, states=None, params=None, name=None,
                  feedthrough=None, rules=None, state_bounds=None, shared=(),
-                 construction=None, kernel_params=None, causes=()):
+                 construction=None, kernel_params=None, causes=(),
+                 vectorized=False):
         params = dict(params or {})
         rules = dict(rules or {})
         for key in params:
@@ -442,7 +454,8 @@ class Block(ct.NonlinearIOSystem):
             feedthrough=matrix, declared=True, rules=rules,
             state_bounds=bounds, shared=shared,
             construction=dict(construction or {}), kernel=kernel,
-            kernel_params=names, causes=tuple(causes))
+            kernel_params=names, causes=tuple(causes),
+            vectorized=kernel is not None or bool(vectorized))
 
     @staticmethod
     def _check_kernel(kernel, states, inputs, outputs, name):

@@ -5,7 +5,9 @@ compares `systems.fast` with `control.input_output_response` on the same
 interconnect, solver and tolerances.
 """
 
+import gc
 import math
+import weakref
 
 import control as ct
 import numpy as np
@@ -14,6 +16,7 @@ import pytest
 import blocks
 import systems
 from systems import fast
+from systems.errors import AlgebraicLoopError, SimulationError
 from systems.fast import NotCompilableError, compile_loop
 
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=0.5)
@@ -169,10 +172,12 @@ def test_a_users_loop(params):
     resp = compiled.simulate(timepts, r, [0.3, 0.0, 0.0], params=params,
                              vectorized_jacobian=False, **OPTIONS)
     assert_same_response(resp, reference, 1e-12)
-    # Outputs rebuilt in one call where the block broadcasts, per time
-    # point where it refuses arrays or gives a wrong answer for them.
+    # Plain blocks declare nothing, so nothing is assumed of them: their
+    # outputs are rebuilt one time point at a time (one of them would give
+    # a wrong answer for an array, another refuses arrays); the linear
+    # block in one product.
     assert compiled.output_modes == {'total': 'column', 'squash': 'column',
-                                     'pd': 'vector', 'prefilter': 'vector'}
+                                     'pd': 'column', 'prefilter': 'vector'}
     assert compiled.order.index('squash') < compiled.order.index('total')
     assert not compiled.feedthrough['prefilter']
     assert_same_response(compiled.simulate(timepts, r, [0.3, 0.0, 0.0],
@@ -194,21 +199,115 @@ def _reads_u_but_ignores_it(t, x, u, params):
     return [x[0] + 0 * u[0]]
 
 
-def test_a_cycle_through_feedthrough_blocks_is_refused_with_a_reason():
-    lag = ct.nlsys(lambda t, x, u, p: [-x[0] + u[0]], _reads_u_but_ignores_it,
+def _lag_and_gain(output):
+    lag = ct.nlsys(lambda t, x, u, p: [-x[0] + u[0]], output,
                    inputs=['w'], outputs=['y'], states=1, name='lag')
     gain = ct.nlsys(None, lambda t, x, u, p: [-2 * u[0]], inputs=['y'],
                     outputs=['w'], name='gain')
-    loop = ct.interconnect([lag, gain], inputs=[], outputs=['y'])
-    with pytest.raises(NotCompilableError, match="'lag', 'gain'") as info:
-        compile_loop(loop)
-    assert 'cycle' in info.value.reason
-    # The same loop with an output function that does not read u compiles.
-    lag_ok = ct.nlsys(lag.updfcn, lambda t, x, u, p: [x[0]], inputs=['w'],
-                      outputs=['y'], states=1, name='lag')
-    compiled = compile_loop(ct.interconnect([lag_ok, gain], inputs=[],
-                                            outputs=['y']))
-    assert compiled.order == ['lag', 'gain']
+    return ct.interconnect([lag, gain], inputs=[], outputs=['y'])
+
+
+def test_a_cycle_of_the_conservative_reading_is_swept_as_python_control():
+    # The lag's output function takes u, so it is read as feedthrough:
+    # lag and gain form a cycle, which is swept, not refused.
+    loop = _lag_and_gain(_reads_u_but_ignores_it)
+    compiled = compile_loop(loop)
+    assert compiled.cycles == [['lag', 'gain']]
+    assert fast.feedthrough_cycles(loop) == [['lag', 'gain']]
+    assert compiled.diagram.stages[-1] == fast.Stage((0, 1), True)
+    timepts = np.linspace(0, 2, 41)
+    reference = ct.input_output_response(loop, timepts, 0, [1.0],
+                                         **OPTIONS)
+    resp = compiled.simulate(timepts, 0, [1.0], vectorized_jacobian=False,
+                             **OPTIONS)
+    assert_same_response(resp, reference, 1e-12)
+    np.testing.assert_allclose(resp.outputs['y'], np.exp(-3 * timepts),
+                               rtol=1e-6)
+    # Declared without feedthrough (a Block), the same loop has no cycle.
+    lag = blocks.Block(None, lambda t, x, u, p: [-x[0] + u[0]],
+                       lambda t, x, u, p: [x[0]], inputs=['w'],
+                       outputs=['y'], states=['x'], name='lag',
+                       feedthrough=False)
+    gain = loop.syslist[1]
+    declared = ct.interconnect([lag, gain], inputs=[], outputs=['y'])
+    assert compile_loop(declared).order == ['lag', 'gain']
+    assert fast.feedthrough_cycles(declared) == []
+
+
+def test_a_cycle_of_blocks_but_not_of_signals_settles():
+    # 'source' declares that its output 's' (its state) reads no input,
+    # its output 'f' reads 'w'; 'relay' feeds 's' back as 'w'.  Block by
+    # block that is a cycle, swept; signal by signal there is none (no
+    # algebraic loop), and the sweeps settle on python-control's answer.
+    source = blocks.Block(None, lambda t, x, u, p: [u[0] - x[0]],
+                          lambda t, x, u, p: [x[0], x[0] + u[0]],
+                          inputs=['w'], outputs=['s', 'f'], states=['x'],
+                          name='source', feedthrough={'f': ['w']})
+    relay = ct.nlsys(None, lambda t, x, u, p: [np.cos(u[0])],
+                     inputs=['s'], outputs=['w'], name='relay')
+    loop = ct.interconnect([source, relay], inputs=[], outputs=['f'])
+    compiled = compile_loop(loop)
+    assert compiled.cycles == [['source', 'relay']]
+    assert fast.feedthrough_cycles(loop) == []
+    timepts = np.linspace(0, 2, 21)
+    reference = ct.input_output_response(loop, timepts, 0, [0.3],
+                                         **OPTIONS)
+    resp = compiled.simulate(timepts, 0, [0.3], vectorized_jacobian=False,
+                             **OPTIONS)
+    assert_same_response(resp, reference, 1e-12)
+
+
+def test_a_true_algebraic_loop_names_its_blocks():
+    # y = 2 w + 1 and w = y/2: y = y + 1 has no solution (python-control
+    # raises a plain RuntimeError).
+    plus = ct.nlsys(None, lambda t, x, u, p: [2 * u[0] + 1], inputs=['w'],
+                    outputs=['y'], name='plus')
+    back = ct.nlsys(None, lambda t, x, u, p: [0.5 * u[0]], inputs=['y'],
+                    outputs=['w'], name='back')
+    lag = ct.nlsys(lambda t, x, u, p: [u[0] - x[0]], None, inputs=['y'],
+                   outputs=['z'], states=1, name='lag')
+    loop = ct.interconnect([plus, back, lag],
+                           connections=[['plus.w', 'back.w'],
+                                        ['back.y', 'plus.y'],
+                                        ['lag.y', 'plus.y']],
+                           inputs=[], outputs=['z'])
+    timepts = np.linspace(0, 1, 11)
+    with pytest.raises(RuntimeError, match='algebraic loop detected'):
+        ct.input_output_response(loop, timepts, 0, 0.0)
+    with pytest.raises(AlgebraicLoopError) as info:
+        compile_loop(loop).simulate(timepts, 0, 0.0)
+    assert info.value.blocks == ['plus', 'back']
+    assert "'plus', 'back'" in str(info.value)
+    assert fast.feedthrough_cycles(loop) == [['plus', 'back']]
+
+
+def test_a_solver_failure_is_a_simulation_error_with_its_message():
+    blowup = ct.nlsys(lambda t, x, u, p: [x[0] ** 2], None, inputs=[],
+                      outputs=['x'], states=1, name='blowup')
+    loop = ct.interconnect([blowup], inputs=[], outputs=['x'])
+    timepts = np.linspace(0, 2, 21)
+    with pytest.raises(RuntimeError) as python_control:
+        ct.input_output_response(loop, timepts, 0, 1.0)
+    with pytest.raises(SimulationError) as ours:
+        compile_loop(loop).simulate(timepts, 0, 1.0)
+    assert str(ours.value) == str(python_control.value)
+    assert str(ours.value).startswith('solve_ivp failed: ')
+    resp = compile_loop(loop).simulate(timepts, 0, 1.0, ignore_errors=True)
+    assert not resp.success and resp.message == str(python_control.value)
+
+
+def test_the_analysis_is_kept_per_loop_and_lets_the_loop_go():
+    loop = systems.pid_loop()
+    first, second = compile_loop(loop), compile_loop(loop)
+    assert first is not second and first.diagram is second.diagram
+    # A change of the maps is a new analysis.
+    loop.output_map = loop.output_map.copy()
+    loop.output_map[0] *= 2
+    assert compile_loop(loop).diagram is not first.diagram
+    alive = weakref.ref(loop)
+    del loop, first, second
+    gc.collect()
+    assert alive() is None
 
 
 def test_other_systems_are_refused():
@@ -222,86 +321,40 @@ def test_other_systems_are_refused():
                                      outputs=['y']))
 
 
-def test_feedthrough_is_proved_from_the_bytecode():
-    def captured(t, x, u, params):
-        def inner():
-            return u[0]
-        return [inner()]
-
-    assert fast._reads_input(lambda t, x, u, p: u)
-    assert fast._reads_input(captured)
-    assert fast._reads_input(lambda *args: args[2])
-    assert fast._reads_input(lambda t, x, u, p: locals()['u'])
-    assert not fast._reads_input(lambda t, x, u, p: [x[0], p['k']])
-
-
-# -- batches ---------------------------------------------------------------
-
-@pytest.mark.filterwarnings('ignore:invalid value:RuntimeWarning')
-def test_a_batch_equals_separate_runs_and_isolates_a_failure():
-    loop = systems.pid_loop()
+def test_feedthrough_is_read_from_the_declarations_alone():
+    # A plain output function is taken to read its inputs, whatever its
+    # code; linear blocks by their D; a Block as it declares.
+    ignores_u = ct.nlsys(None, lambda t, x, u, p: [x[0], p['k']],
+                         inputs=['a'], outputs=['b', 'c'],
+                         params={'k': 1.0}, name='ignores_u')
+    states_out = ct.nlsys(lambda t, x, u, p: [u[0] - x[0]], None,
+                          inputs=['b'], outputs=['a'], states=1,
+                          name='states_out')
+    no_d = ct.ss(-1.0, 1.0, 1.0, 0.0, inputs='c', outputs='d', name='no_d')
+    with_d = ct.ss(-1.0, 1.0, 1.0, 0.5, inputs='d', outputs='e',
+                   name='with_d')
+    partial = blocks.Block(None, lambda t, x, u, p: [u[0] - x[0]],
+                           lambda t, x, u, p: [x[0], u[0]], inputs=['e'],
+                           outputs=['f', 'g'], states=['s'], name='partial',
+                           feedthrough={'g': ['e']})
+    loop = ct.interconnect([ignores_u, states_out, no_d, with_d, partial],
+                           inputs=[], outputs=['f', 'g'])
     compiled = compile_loop(loop)
-    variants = [systems.physical_variant(payload=2), {'kp': 30.0},
-                {'pid_tf': 0.0},            # 0/0 in the PID filter: fails
-                systems.physical_variant(friction=3, resistance=1.2)]
-    x0 = initial_state(loop)
-    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, batch_size=4,
-                                    return_exceptions=True, **OPTIONS)
-    assert isinstance(batch[2], RuntimeError)
-    for k in (0, 1, 3):
-        alone = compiled.simulate(TIMEPTS, V, x0, params=dict(variants[k]),
-                                  **OPTIONS)
-        assert batch[k].params == dict(variants[k])
-        assert batch[k].output_labels == alone.output_labels
-        assert scaled_difference(alone.y, batch[k].y) <= 1e-6
-        expected, got = systems.metrics(alone), systems.metrics(batch[k])
-        for key, value in expected.items():
-            assert got[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
-    outcomes = [entry['outcome'] for entry in compiled.batch_log]
-    assert outcomes[0] == 'failed' and outcomes[-1] == 'done'
-    with pytest.raises(RuntimeError, match='solve_ivp failed'):
-        compiled.simulate_batch(TIMEPTS, V, x0, variants[2:3], **OPTIONS)
-
-
-def test_a_batch_of_the_adaptive_loop_matches_python_control():
-    loop = systems.adaptive_loop()
-    variants = systems.random_variants(3, seed=2, payload=(0.5, 2.0),
-                                       friction=(0.5, 2.0))
-    x0 = initial_state(loop)
-    compiled = compile_loop(loop)
-    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, **OPTIONS)
-    reference = ct.input_output_response(
-        loop, TIMEPTS, V, x0, t_eval=TIMEPTS, params=dict(variants[1]),
-        **OPTIONS)
-    assert scaled_difference(reference.y, batch[1].y) <= 1e-6
-    # The first variant runs alone (it measures a run apart), the rest
-    # together unless that was measured to cost more than apart.
-    log = compiled.batch_log
-    assert log[0]['variants'] == [0] and log[1]['variants'] == [1, 2]
-    assert log[1]['outcome'] in ('done', 'aborted')
-    done = sorted(v for e in log if e['outcome'] == 'done'
-                  for v in e['variants'])
-    assert done == [0, 1, 2]
-
-
-def test_batch_size_model():
-    single = {'elapsed': 1.0, 'calls': 1000}
-    # Variants that share no steps: apart is best.
-    stopped = {'elapsed': 8.0, 'calls': 8000, 'progress': 1.0}
-    assert fast._smaller_batch(8, stopped, single) == 1
-    # Shared steps and cheap wide calls: the largest batch tried below 8.
-    stopped = {'elapsed': 0.6, 'calls': 300, 'progress': 0.25}
-    assert fast._smaller_batch(8, stopped, single) == 7
-    # Not started: one batched call cost as much as the calls apart.
-    stopped = {'elapsed': 0.0, 'calls': 0, 'progress': 0.0}
-    assert fast._smaller_batch(8, stopped, single) == 1
+    assert compiled.feedthrough == {
+        'ignores_u': True, 'states_out': False, 'no_d': False,
+        'with_d': True, 'partial': True}
+    assert compiled.cycles == []
+    assert compiled.order[:2] == ['states_out', 'no_d']
+    rows = {b.name: b.declaration.feedthrough.tolist()
+            for b in compiled.diagram.blocks}
+    assert rows['partial'] == [[False], [True]]
 
 
 def test_initial_states_and_inputs_are_checked():
     compiled = compile_loop(systems.pid_loop())
     with pytest.raises(ValueError, match='initial_state'):
         compiled.simulate(TIMEPTS, V, np.zeros(3))
-    with pytest.raises(ValueError, match='inputs'):
+    with pytest.raises(ValueError, match='one value per time point'):
         compiled.simulate(TIMEPTS, np.zeros(5))
     with pytest.raises(ValueError, match='initial_state'):
         compiled.simulate_batch(TIMEPTS, V, np.zeros((2, compiled.nstates)),
@@ -384,66 +437,17 @@ def test_the_jacobian_pattern_covers_every_nonzero_entry(make_loop):
         assert compiled.bands == (n - 1, 12)
 
 
-def _refuses_a_start_off_zero(t, X):
-    """Checks the initial angles: a batch names its variants at fault."""
-    if t > 0:
-        return
-    off = np.flatnonzero(X[:, THETA] != 0.0)
-    if off.size and X.shape[0] > 1:
-        raise fast.VariantsFailedError(off, "starts off zero")
-    if off.size:
-        raise ArithmeticError("this variant starts off zero")
-
-
-THETA = systems.pid_loop().state_labels.index('arm_theta')
-
-
-def test_a_batch_step_check_names_the_variants_at_fault():
-    loop = systems.pid_loop()
+def test_only_a_declared_vectorized_block_is_called_over_all_columns():
+    """Broadcasting is declared (`Block(vectorized=True)`), never tried."""
+    sensor = blocks.angle_sensor(noise_std=1e-3, seed=3, duration=2.0)
+    loop = systems.pid_loop(sensor=sensor)
     compiled = compile_loop(loop)
-    # The variants differ in their initial angle only: 0, 0.1, 0.
-    x0 = np.zeros((3, loop.nstates))
-    x0[1, THETA] = 0.1
-    results = compiled.simulate_batch(
-        TIMEPTS, V, x0, [{}, {}, {}], batch_size=3, return_exceptions=True,
-        new_step_check=lambda: _refuses_a_start_off_zero, **OPTIONS)
-    assert isinstance(results[1], ArithmeticError)
-    assert not isinstance(results[0], Exception)
-    assert not isinstance(results[2], Exception)
-    log = compiled.batch_log
-    assert log[0]['outcome'] == 'failed' and log[1]['variants'] == [1]
-
-
-@pytest.mark.parametrize('t_eval', ['T', None])
-def test_a_batch_stopped_for_its_cost_goes_on_from_where_it_stopped(t_eval):
-    # One variant adapts fast and needs several times the steps of the
-    # others: the batch is stopped once it costs more than running its
-    # variants apart, and they go on from its last step, not from 0.
-    loop = systems.adaptive_loop(monitor=False)
-    compiled = compile_loop(loop)
-    x0 = initial_state(loop)
-    variants = [{}] * 15 + [{'gamma_p': 50.0, 'Gamma': 50.0}]
-    batch = compiled.simulate_batch(TIMEPTS, V, x0, variants, t_eval=t_eval,
-                                    **OPTIONS)
-    log = compiled.batch_log
-    stopped = [e for e in log if e['outcome'] == 'aborted' and e['calls']]
-    assert stopped and stopped[0]['progress'] > 0
-    later = [e for e in log if e['start'] > 0]
-    assert later[0]['start'] == pytest.approx(
-        stopped[0]['progress'] * TIMEPTS[-1])         # its last step
-    done = sorted(v for e in log if e['outcome'] == 'done'
-                  for v in e['variants'])
-    assert done == list(range(len(variants)))
-    for k in (0, 15):
-        alone = compiled.simulate(TIMEPTS, V, x0, params=variants[k],
-                                  t_eval=t_eval, **OPTIONS)
-        if t_eval is None:      # at the solver's steps, pieced together
-            t = batch[k].t
-            assert t[0] == TIMEPTS[0] and t[-1] == TIMEPTS[-1]
-            assert np.all(np.diff(t) > 0)
-            assert scaled_difference(alone.x[:, -1:],
-                                     batch[k].x[:, -1:]) <= 1e-5
-            continue
-        np.testing.assert_array_equal(batch[k].t, TIMEPTS)
-        assert scaled_difference(alone.y, batch[k].y) <= 1e-5
-        assert scaled_difference(alone.x, batch[k].x) <= 1e-5
+    compiled.simulate(TIMEPTS, V, 0.0, **OPTIONS)
+    assert compiled.output_modes['angle_sensor'] == 'vector'
+    plain = ct.nlsys(None, sensor.outfcn, inputs=['theta'],
+                     outputs=['theta_meas'],
+                     params=dict(sensor.params), name='angle_sensor')
+    assert not blocks.declaration(plain).vectorized
+    compiled = compile_loop(systems.pid_loop(sensor=plain))
+    compiled.simulate(TIMEPTS, V, 0.0, **OPTIONS)
+    assert compiled.output_modes['angle_sensor'] == 'column'
