@@ -6,7 +6,8 @@ import numpy as np
 from blocks.checks import check_finite
 
 from .parameters import plant_parameters
-from .simulation import simulate, validate_params
+from .simulation import simulate
+from .validation import check_loop, time_and_setpoint, validate_params
 
 __all__ = ['simulate_with_change', 'payload_change']
 
@@ -46,16 +47,7 @@ def payload_change(M0, **physical):
 
 def _change_grid(timepts, v, change_time):
     """The grid with `change_time` on it, and the index of that point."""
-    timepts = np.asarray(timepts, dtype=float)
-    if timepts.ndim != 1 or timepts.size < 2 or not np.all(
-            np.isfinite(timepts)) or np.any(np.diff(timepts) <= 0):
-        raise ValueError("timepts must be a 1-D array of at least two "
-                         "finite, strictly increasing times")
-    v = np.asarray(v, dtype=float)
-    v = np.broadcast_to(v, timepts.shape) if v.ndim == 0 else v
-    if v.shape != timepts.shape:
-        raise ValueError(f"v must be a scalar or have one value per time "
-                         f"point ({timepts.size}), got shape {v.shape}")
+    timepts, v = time_and_setpoint(timepts, v)
     change_time = check_finite('change_time', change_time)
     t0, tf = timepts[0], timepts[-1]
     if not t0 < change_time < tf:
@@ -128,13 +120,16 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
         have, before anything is simulated (and, from `simulate`, in
         `estimates` or ``initial_state``).
     ValueError
-        For a parameter value a block refuses (``systems.validate_params``)
-        or a `change_time` outside the span, before anything is simulated;
-        for time points and set-points of the wrong shape.
+        For a parameter value a block refuses (``systems.validate_params``),
+        a `change_time` outside the span, time points or set-points that
+        `systems.simulate` would refuse (`systems.validation`), or a loop
+        with a parameter clash (`systems.check_loop`), before anything is
+        simulated.
     TypeError
-        For a `params_after` that is not a dict of parameters, or a
-        parameter value of the wrong type.
+        For a loop that is not a python-control system, a `params_after`
+        that is not a dict of parameters, or a value of the wrong type.
     """
+    check_loop(loop)
     if not isinstance(params_after, dict):
         raise TypeError(f"params_after must be a dict of parameter values, "
                         f"got {params_after!r}")

@@ -35,14 +35,16 @@ def _merged(what, overrides, defaults):
     return {**defaults, **overrides}
 
 
-def _as_block_list(blocks_):
+def _as_block_list(blocks_, what='controller blocks'):
     if isinstance(blocks_, ct.InputOutputSystem):
         return [blocks_]
+    if isinstance(blocks_, str):
+        blocks_ = [blocks_]
     blocks_ = list(blocks_)
     for block in blocks_:
         if not isinstance(block, ct.InputOutputSystem):
-            raise TypeError(f"controller blocks must be python-control "
-                            f"systems, got {block!r}")
+            raise TypeError(f"{what} must be python-control systems, got "
+                            f"{block!r:.60}")
     return blocks_
 
 
@@ -104,6 +106,10 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
         [A], ``u`` [V] (not with an ideal current) and `outputs`.
     """
     controller = _as_block_list(controller)
+    extra_blocks = _as_block_list(extra_blocks, 'extra blocks')
+    if sensor is not None and not isinstance(sensor, ct.InputOutputSystem):
+        raise TypeError(f"sensor must be a python-control system, got "
+                        f"{sensor!r:.60}")
     for block in controller:
         if 'omega' in block.input_labels:
             raise ValueError(
@@ -143,7 +149,8 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
 
 
 def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
-                  sensor=None, monitor=True, name='adaptive_loop'):
+                  sensor=None, adapt=True, monitor=None,
+                  name='adaptive_loop'):
     """The paper's adaptive loop: law (13)-(14), filters (15), model (16).
 
     Parameters
@@ -157,10 +164,21 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         Overrides of `NOMINAL_GAINS`.
     sensor : InputOutputSystem, optional
         Angle sensor between arm and controller; see `closed_loop`.
+    adapt : bool, optional
+        True (the paper's law) adapts the estimates; False freezes them at
+        their initial values: the certainty-equivalence backstepping
+        controller (the law's parameter ``adapt``, which a simulation may
+        also switch with ``params={'adapt': 0}``).
     monitor : bool, optional
         Include the teaching monitor (outputs ``eps1, eps2, z1, z2, V,
         dissipation_rate, dissipated``); it reads the true plant; the
-        controller never does.
+        controller never does.  By default it is included when the law
+        adapts and left out when it does not: ``V`` (V2) is a Lyapunov
+        function of the adaptive loop only (its decrease
+        ``dissipation_rate`` is bought by the update law), so with frozen
+        estimates ``V + dissipated = V(0)`` no longer holds.  Asked for
+        explicitly, it is included anyway: ``eps``, ``z1``, ``z2`` and
+        ``V`` keep their definitions.
     name : str, optional
         Name of the closed loop.
 
@@ -170,12 +188,14 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         Input ``v``; the outputs of `closed_loop`, the estimates
         ``a1_hat, a2_hat, b0_hat, p_hat`` and the monitor's outputs.
     """
+    monitor = bool(adapt) if monitor is None else monitor
     g = _merged('gain', gains, NOMINAL_GAINS)
     law_gains = {k: g[k] for k in ('c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p',
                                    'Gamma')}
     controller = [
         blocks.kfilters(g['k1'], g['k2']),
-        blocks.adaptive_law(**law_gains, sign_b0=g['sign_b0'])]
+        blocks.adaptive_law(**law_gains, sign_b0=g['sign_b0'],
+                            adapt=adapt)]
     extra, outputs = [], list(blocks.ESTIMATE_SIGNALS)
     if monitor:
         truth = _merged('plant parameter', plant, NOMINAL_PLANT)

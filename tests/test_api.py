@@ -403,3 +403,257 @@ def test_bad_initial_estimates_raise_naming_them(estimates, culprit):
     with pytest.raises((ValueError, TypeError)) as info:
         simulate(systems.adaptive_loop(), TIMEPTS, 1.0, estimates=estimates)
     assert culprit in str(info.value)
+
+
+# -- arguments checked before anything is simulated -----------------------
+
+@pytest.mark.parametrize('v, error, words', [
+    ('one', TypeError, 'v must be real numbers'),
+    (1.0 + 2j, TypeError, 'v must be real'),
+    (np.full(TIMEPTS.shape, 1j), TypeError, 'v must be real'),
+    (True, TypeError, 'v must be real numbers'),
+])
+def test_a_setpoint_that_is_not_real_is_refused(v, error, words):
+    with pytest.raises(error, match=words):
+        simulate(systems.pid_loop(), TIMEPTS, v)
+
+
+@pytest.mark.parametrize('loop', ['adaptive_loop', 42, None,
+                                  ct.tf([1], [1, 1])])
+def test_a_loop_that_is_not_a_python_control_system_is_refused(loop):
+    with pytest.raises(TypeError, match='loop must be a python-control '
+                                        'system'):
+        simulate(loop, TIMEPTS, 1.0)
+    with pytest.raises(TypeError, match='loop must be a python-control '
+                                        'system'):
+        systems.simulate_batch(loop, TIMEPTS, 1.0, [{}])
+
+
+def test_a_non_finite_initial_state_is_refused_naming_it():
+    with pytest.raises(ValueError, match=r"initial_state\['arm_theta'\]"):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0,
+                 initial_state={'arm_theta': np.nan})
+    with pytest.raises(TypeError, match='dict of values by state label'):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0, initial_state=[0.3])
+
+
+def test_an_initial_state_past_its_bound_is_refused_before_the_run():
+    with pytest.raises(ValueError, match="'arm_theta' = 200 is past its "
+                                         "bound 100"):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0,
+                 initial_state={'arm_theta': 200.0})
+
+
+@pytest.mark.parametrize('bound', [-1.0, 0.0, np.nan])
+def test_a_state_bound_must_be_positive(bound):
+    """Not a divergence at t = 0: the bound itself is wrong."""
+    with pytest.raises(ValueError, match=r"state_bounds\['arm_theta'\] "
+                                         "must be a magnitude > 0"):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0,
+                 state_bounds={'arm_theta': bound})
+    with pytest.raises(TypeError, match=r"state_bounds\['arm_theta'\]"):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0,
+                 state_bounds={'arm_theta': 'tight'})
+
+
+@pytest.mark.parametrize('timepts, words', [
+    ([0.0, 1e-300], 'too short for the solver to step across'),
+    ([0.0, 1e-160], 'underflows to zero'),
+    ([1e9, 1e9 + 1e-6], 'doubles barely resolve'),
+])
+def test_a_span_the_solver_cannot_step_across_is_refused_up_front(
+        timepts, words):
+    """Not a stall: LSODA never leaves t0 on a span of 1e-155 s or less."""
+    with pytest.raises(ValueError, match=words):
+        simulate(systems.pid_loop(), timepts, 1.0)
+
+
+def test_the_shortest_accepted_span_runs():
+    resp = simulate(systems.pid_loop(), [0.0, 1e-150], 1.0)
+    assert resp.time[-1] == 1e-150
+
+
+def test_b0_may_start_at_zero_with_an_explicit_p():
+    """Nothing in the law divides by b0_hat; only p = 1/b0 needs b0."""
+    resp = simulate(systems.adaptive_loop(), TIMEPTS, 1.0,
+                    estimates={'b0': 0.0, 'p': 1 / NOMINAL_PLANT['b0']})
+    assert resp.outputs['b0_hat'][0] == 0.0
+    assert np.all(np.isfinite(np.asarray(resp.outputs)))
+    with pytest.raises(ValueError, match=r"estimates\['b0'\].*estimates"
+                                         r"\['p'\]"):
+        simulate(systems.adaptive_loop(), TIMEPTS, 1.0,
+                 estimates={'b0': 0.0})
+
+
+@pytest.mark.parametrize('size, error', [
+    (0, ValueError), (-2, ValueError), ('4', TypeError), (2.5, TypeError)])
+def test_batch_size_must_be_a_positive_integer(size, error):
+    with pytest.raises(error, match='batch_size must be a positive '
+                                    'integer'):
+        systems.simulate_batch(systems.pid_loop(), TIMEPTS, 1.0, [{}, {}],
+                               batch_size=size)
+
+
+def test_simulate_with_change_checks_as_simulate_does():
+    loop = systems.pid_loop()
+    with pytest.raises(TypeError, match='v must be real numbers'):
+        systems.simulate_with_change(loop, [0, 1, 2], 'up', 1.0,
+                                     {'a2': 30.0})
+    with pytest.raises(TypeError, match='loop must be a python-control'):
+        systems.simulate_with_change('pid', [0, 1, 2], 1.0, 1.0,
+                                     {'a2': 30.0})
+
+
+def test_an_unknown_name_suggests_the_closest_valid_ones():
+    with pytest.raises(UnknownNameError, match="did you mean 'pid_kp'"):
+        simulate(systems.pid_loop(), TIMEPTS, 1.0, params={'kp_pid': 3.0})
+    with pytest.raises(UnknownNameError, match="did you mean 'Gamma'"):
+        simulate(systems.adaptive_loop(), TIMEPTS, 1.0,
+                 params={'gamma': 3.0})
+
+
+# -- parameter clashes: refused, and prefixes as the way out --------------
+
+A2_OVER_B0 = NOMINAL_PLANT['a2'] / NOMINAL_PLANT['b0']
+
+
+def p_controller(gain_name, gain):
+    """A user's P controller with gravity feedforward, gain by name."""
+
+    def law(t, x, u, params):
+        yr, theta = u
+        return [params[gain_name] * (yr - theta) + A2_OVER_B0 * np.sin(yr)]
+
+    return ct.nlsys(None, law, inputs=['yr', 'theta'], outputs=['i_ref'],
+                    params={gain_name: gain}, name='mine')
+
+
+def iae(resp):
+    error = np.abs(resp.outputs['theta'] - resp.outputs['yr'])
+    return float(np.trapezoid(error, resp.time))
+
+
+def test_a_users_gain_named_like_the_current_loops_is_refused():
+    """Issue 10, item 1: python-control would run both with one kp."""
+    with pytest.raises(blocks.ParameterClashError) as info:
+        systems.closed_loop(p_controller('kp', 8.0))
+    assert info.value.parameter == 'kp'
+    assert set(info.value.blocks) == {'mine', 'current_pi'}
+    assert "'kp'" in str(info.value) and 'blocks.prefixed' in str(
+        info.value)
+
+
+def test_a_prefixed_controller_runs_with_its_own_gain():
+    timepts = np.linspace(0, 4, 801)
+    params = {'a1': 20.0}
+    prefixed = simulate(systems.closed_loop(blocks.prefixed(
+        p_controller('kp', 8.0), 'ctrl_')), timepts, 1.0, params=params)
+    named_k = simulate(systems.closed_loop(p_controller('K', 8.0)),
+                       timepts, 1.0, params=params)
+    at_25 = simulate(systems.closed_loop(p_controller('K', 25.0)),
+                     timepts, 1.0, params=params)
+    print(f"IAE: prefixed {iae(prefixed):.4g}, K = 8 {iae(named_k):.4g}, "
+          f"K = 25 {iae(at_25):.4g}")
+    assert iae(prefixed) == pytest.approx(iae(named_k), rel=1e-9)
+    assert abs(iae(prefixed) - iae(at_25)) > 0.1 * iae(at_25)
+    # An override by the prefixed name reaches the controller only.
+    loop = systems.closed_loop(blocks.prefixed(p_controller('kp', 8.0),
+                                               'ctrl_'))
+    moved = simulate(loop, timepts, 1.0, params={**params, 'ctrl_kp': 25.0})
+    assert iae(moved) == pytest.approx(iae(at_25), rel=1e-9)
+
+
+def test_the_ten_names_shared_on_purpose_pass_when_equal():
+    loop = systems.adaptive_loop()
+    assert systems.check_loop(loop) is loop
+    holders = {}
+    for block in loop.syslist:
+        for name in block.params:
+            holders.setdefault(name, []).append(block.name)
+    shared = {name for name, owners in holders.items() if len(owners) > 1}
+    assert shared == {'k1', 'k2', 'c1', 'c2', 'd1', 'gamma_p', 'Gamma',
+                      'a1', 'a2', 'b0'}
+
+
+def _law_parts(changed_block, name):
+    """Filters, law, monitor and arm with `name` of one block changed."""
+    g = systems.NOMINAL_GAINS
+    law = {k: g[k] for k in ('c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p',
+                             'Gamma')}
+    p = {k: NOMINAL_PLANT[k] for k in ('a1', 'a2', 'b0')}
+    values = {'kfilters': {'k1': law['k1'], 'k2': law['k2']},
+              'adaptive_law': dict(law), 'monitor': {**p, **law},
+              'arm': dict(p)}
+    values[changed_block][name] = 1.5 * np.asarray(
+        values[changed_block][name])
+    return [blocks.kfilters(**values['kfilters']),
+            blocks.adaptive_law(**values['adaptive_law']),
+            blocks.lyapunov_monitor(**values['monitor']),
+            blocks.arm(**values['arm'])]
+
+
+@pytest.mark.parametrize('changed_block, name', [
+    ('kfilters', 'k1'), ('kfilters', 'k2'), ('adaptive_law', 'c1'),
+    ('monitor', 'c2'), ('monitor', 'd1'), ('adaptive_law', 'gamma_p'),
+    ('monitor', 'Gamma'), ('arm', 'a1'), ('monitor', 'a2'), ('arm', 'b0')])
+def test_a_name_shared_on_purpose_raises_when_the_values_differ(
+        changed_block, name):
+    with pytest.raises(blocks.ParameterClashError, match='different '
+                                                         'values') as info:
+        blocks.check_parameter_clashes(_law_parts(changed_block, name))
+    assert info.value.parameter == name
+    assert changed_block in info.value.blocks
+
+
+def _clashing_interconnect():
+    """A user's own interconnect: the P controller next to the PI loop."""
+    p = NOMINAL_PLANT
+    return ct.interconnect(
+        [blocks.reference_model(16.0, 8.0), p_controller('kp', 8.0),
+         blocks.arm(p['a1'], p['a2'], p['b0']),
+         blocks.motor(p['a3'], p['a4'], p['a5']),
+         blocks.pi_current_controller(25.0, 5e-3)],
+        inputs=['v'], outputs=['theta', 'yr', 'yr_dot', 'yr_ddot'],
+        name='mine_loop')
+
+
+def test_check_loop_refuses_a_clash_in_a_users_interconnect():
+    with pytest.raises(blocks.ParameterClashError, match="'kp'"):
+        systems.check_loop(_clashing_interconnect())
+    with pytest.raises(blocks.ParameterClashError, match="'kp'"):
+        simulate(_clashing_interconnect(), TIMEPTS, 1.0)
+    with pytest.raises(blocks.ParameterClashError, match="'kp'"):
+        systems.simulate_batch(_clashing_interconnect(), TIMEPTS, 1.0, [{}])
+
+
+@pytest.mark.parametrize('factory', [
+    systems.adaptive_loop, systems.pid_loop,
+    lambda: systems.adaptive_loop(ideal_current=True)])
+def test_python_control_gives_the_answer_simulate_gives(factory):
+    """From `systems.initial_state`, the same response to 1e-6 (scaled)."""
+    loop = factory()
+    estimates = {'a2': 20.0, 'b0': 8.0} if systems.takes_estimates(
+        loop) else None
+    ours = simulate(loop, TIMEPTS, 1.0, estimates=estimates)
+    theirs = ct.input_output_response(
+        loop, TIMEPTS, 1.0, systems.initial_state(loop, estimates),
+        solve_ivp_method='LSODA',
+        solve_ivp_kwargs=dict(systems.DEFAULT_TOLERANCES))
+    assert theirs.output_labels == ours.output_labels
+    for label in ours.output_labels:
+        a, b = ours.outputs[label], theirs.outputs[label]
+        scale = max(1.0, np.max(np.abs(b)))
+        assert np.max(np.abs(a - b)) / scale < 1e-6, label
+
+
+def test_initial_state_places_estimates_and_labels():
+    loop = systems.adaptive_loop()
+    x0 = systems.initial_state(loop, {'b0': 8.0},
+                               {'arm_theta': 0.3, 'adaptive_law_a1_hat': 2.0})
+    state = dict(zip(loop.state_labels, x0, strict=True))
+    assert state['arm_theta'] == 0.3
+    assert state['adaptive_law_b0_hat'] == 8.0
+    assert state['adaptive_law_p_hat'] == 1 / 8.0
+    assert state['adaptive_law_a1_hat'] == 2.0      # by label: it wins
+    assert state['adaptive_law_a2_hat'] == systems.NOMINAL_ESTIMATES['a2']
+    assert np.count_nonzero(x0) == 5

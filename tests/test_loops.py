@@ -113,3 +113,30 @@ def test_pid_loop_linearization_has_the_filtered_pid_polynomial():
     lin = ct.linearize(loop, np.zeros(loop.nstates), 0)
     np.testing.assert_allclose(np.poly(lin.A), expected.coeffs / tf,
                                rtol=1e-6)
+
+
+# -- the certainty-equivalence controller: the law with frozen estimates --
+
+def test_frozen_estimates_stay_at_their_initial_values(half_estimates):
+    loop = systems.adaptive_loop(adapt=False)
+    # V2 is no Lyapunov function without adaptation: no monitor by default.
+    assert 'V' not in loop.output_labels and 'eps1' not in loop.output_labels
+    resp = simulate(loop, np.linspace(0, 2, 401), 1.0,
+                    estimates=half_estimates)
+    for name, value in half_estimates.items():
+        assert np.all(resp.outputs[f'{name}_hat'] == value)
+    assert np.all(resp.outputs['p_hat'] == 1 / half_estimates['b0'])
+    assert abs(resp.outputs['theta'][-1] - 1.0) < 0.05
+
+
+def test_adapt_switched_off_at_simulation_time_is_the_frozen_loop(
+        half_estimates):
+    timepts = np.linspace(0, 2, 401)
+    switched = simulate(systems.adaptive_loop(monitor=False), timepts, 1.0,
+                        params={'adapt': 0}, estimates=half_estimates)
+    frozen = simulate(systems.adaptive_loop(adapt=False), timepts, 1.0,
+                      estimates=half_estimates)
+    np.testing.assert_array_equal(np.asarray(switched.outputs),
+                                  np.asarray(frozen.outputs))
+    assert systems.adaptive_loop(adapt=False, monitor=True).output_labels[
+        -1] == 'dissipated'                  # asked for: included

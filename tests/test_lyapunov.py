@@ -92,3 +92,22 @@ def test_identity_is_only_approximate_through_the_real_current_loop(
     # The current lags the command by 1/(kp*a5): 12.5 times longer with
     # kp = 2; the residual grows at least in that proportion.
     assert 10 * residuals['kp=25'] < residuals['kp=2']
+
+
+def test_without_adaptation_the_identity_fails(half_estimates):
+    """Why `adaptive_loop(adapt=False)` leaves the monitor out by default.
+
+    With frozen estimates V2' = -(c1 z1^2 + c2 z2^2 + |eps|^2/d1) loses
+    the cancellation the update law buys: the terms in the parameter
+    errors, theta_tilde' Gamma^-1 theta_hat' and |b0| p_tilde p_hat' /
+    gamma_p, stay behind with theta_hat' = p_hat' = 0.  Measured: residual
+    3.2e-5 of V2(0) against 3e-12 with adaptation.
+    """
+    timepts = np.linspace(0, 6, 1201)
+    residuals = {adapt: relative_residual(simulate(
+        systems.adaptive_loop(True, adapt=adapt, monitor=True), timepts,
+        1.0, estimates=half_estimates)) for adapt in (True, False)}
+    print('relative residuals by adapt:', residuals)
+    assert residuals[True] < 100 * RTOL
+    assert residuals[False] > 1e3 * residuals[True]
+    assert residuals[False] > 1e-6
