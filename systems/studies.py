@@ -18,8 +18,8 @@ from .sweep import sweep
 from .variations import physical_grid, physical_variant
 
 __all__ = ['study_grid', 'REPEATED_MOVES', 'REPEATED_HOLD',
-           'STUDY_TOLERANCES', 'study_measure', 'run_study', 'study_table',
-           'pass_ratio', 'main']
+           'STUDY_TOLERANCES', 'STUDY_NAME', 'study_measure', 'run_study',
+           'study_table', 'pass_ratio', 'main']
 
 #: Set-points of the study [rad]: two passes over the operating range
 #: (0.5 -> 2.5 crosses horizontal, where gravity changes sign), so moves
@@ -28,6 +28,9 @@ REPEATED_MOVES = (0.5, 2.5, -1.0, 0.5, 2.5, -1.0, 0.5)
 
 #: Time at each set-point [s]: twice the reference model's 1.5 s.
 REPEATED_HOLD = 3.0
+
+#: The study's name in a store (`run_study`).
+STUDY_NAME = 'parameter_variation'
 
 #: LSODA tolerances of the study: loose against the default (rtol 1e-8),
 #: tight against the metrics' 3 significant figures.
@@ -66,12 +69,23 @@ def study_measure(resp):
     return record
 
 
-def run_study(executor=None, progress=False):
+def run_study(executor=None, progress=False, store=None):
     """Both loops on every variant of `study_grid` (nominal-model estimates).
 
     The adaptive loop starts from the nominal model's estimates (the
     default of `simulate`): the plant is not what the model said.  The
     PID keeps its nominal tuning.
+
+    Parameters
+    ----------
+    executor : optional
+        As `sweep` takes it (a process pool, a Dask client, ...).
+    progress : bool, optional
+        Show a progress bar.
+    store : str or path, optional
+        A sweep store (`systems.store`): the study is kept there as
+        ``'parameter_variation'`` and a second call resumes it (or reads
+        it back, finished).
 
     Returns
     -------
@@ -81,7 +95,8 @@ def run_study(executor=None, progress=False):
     timepts, v = setpoint_steps(REPEATED_MOVES, REPEATED_HOLD)
     loops = {'adaptive': adaptive_loop(monitor=False), 'pid': pid_loop()}
     return sweep(loops, study_grid(), timepts, v, executor=executor,
-                 progress=progress, measure=study_measure,
+                 progress=progress, measure=study_measure, store=store,
+                 study=None if store is None else STUDY_NAME,
                  solve_ivp_kwargs=STUDY_TOLERANCES)
 
 
@@ -125,10 +140,20 @@ def main(argv=None):
     parser.add_argument('--out', default='docs/parameter_variation.md',
                         help='table file (default: %(default)s)')
     parser.add_argument('--workers', type=int, default=os.cpu_count(),
-                        help='processes (default: all cores)')
+                        help='processes (default: all cores; 0: run in '
+                             'this process)')
+    parser.add_argument('--store', default=None,
+                        help='a sweep store (SQLite file) to keep the runs '
+                             'in: a second call resumes or rereads them')
     args = parser.parse_args(argv)
-    with ProcessPoolExecutor(args.workers) as executor:
-        records = run_study(executor=executor, progress=True)
+    if args.workers < 0:
+        parser.error(f"--workers must be 0 or more, got {args.workers}")
+    if args.workers == 0:
+        records = run_study(progress=True, store=args.store)
+    else:
+        with ProcessPoolExecutor(args.workers) as executor:
+            records = run_study(executor=executor, progress=True,
+                                store=args.store)
     table = study_table(records)
     with open(args.out, 'w') as file:
         file.write(table + '\n')

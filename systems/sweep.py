@@ -1,142 +1,112 @@
-"""Parameter sweeps: many simulations, one record each, nothing lost."""
+"""Parameter sweeps: every loop on every variant, one record each.
 
-import csv
-import json
-import pickle
-from concurrent.futures import as_completed
+`sweep` checks everything before the first run (each loop, variant and
+option as `simulate` would, the keywords, the store, that the loops can
+be sent to the executor's workers), keys each run by what determines it
+(`systems.fingerprint`), reuses what the store holds under the same
+keys, and hands the rest to `systems.dispatch`, which runs them as tasks
+(`systems.tasks`) on the executor (`systems.executors`) and writes each
+record as its task completes (`systems.store`).
+"""
 
-import cloudpickle
-import numpy as np
+import difflib
+import inspect
+from collections.abc import Mapping
 
-from .metrics import metrics
-from .simulation import (
-    simulate,
-    simulate_batch,
-    takes_estimates,
-    validate_variants,
+import control as ct
+
+from . import simulation
+from .dispatch import (
+    CHUNK,
+    Dispatch,
+    IncompleteSweepError,
+    MeasureError,
+    Memory,
 )
+from .executors import as_pool
+from .fingerprint import canonical, digest, loop_fingerprint, run_keys
+from .metrics import metrics
+from .records import make_record, measure_name, storable
+from .store import Member, Store
+from .tasks import ship, simulation_path
+from .validation import check_count, validate_variants
 
-__all__ = ['sweep', 'CHUNK', 'records_to_rows', 'write_csv', 'read_csv',
-           'to_dataframe']
+__all__ = ['sweep', 'CHUNK', 'IncompleteSweepError', 'MeasureError']
+
+_SIGNATURE = inspect.signature(simulation.simulate).parameters
+
+#: `simulate`'s options that a sweep passes on (besides the estimates).
+_OPTIONS = tuple(name for name, p in _SIGNATURE.items()
+                 if p.kind is p.KEYWORD_ONLY
+                 and name not in ('params', 'estimates'))
 
 
-#: Variants per chunk of a sweep whose batch size is chosen automatically.
-CHUNK = 64
+def _check_options(options):
+    unknown = sorted(set(options) - set(_OPTIONS))
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], _OPTIONS, n=2)
+        hint = f" (did you mean {' or '.join(map(repr, close))}?)" \
+            if close else ''
+        raise TypeError(
+            f"sweep() got an unexpected keyword argument {unknown[0]!r}"
+            f"{hint}; besides its own it takes simulate's options "
+            f"{', '.join(_OPTIONS)}")
 
 
-def _record(name, index, variant):
-    return {'loop': name, 'index': index,
-            'label': getattr(variant, 'label', None),
-            'params': dict(variant), 'ok': False, 'error': None,
-            'metrics': None}
+class _Loop:
+    """One loop of a sweep, checked: its runs' options, keys and path.
+
+    ``keys`` hash what determines each run where the sweep has a store;
+    without one they only tell the runs apart.
+    """
+
+    def __init__(self, name, loop, variants, timepts, v, estimates, options,
+                 measure_key):
+        if not isinstance(name, str):
+            raise TypeError(f"loop names must be strings, got {name!r}")
+        if not isinstance(loop, ct.InterconnectedSystem):
+            raise TypeError(
+                f"loop '{name}' must be a closed loop (a control."
+                "InterconnectedSystem: systems.adaptive_loop(), pid_loop(), "
+                f"closed_loop()), got {type(loop).__name__} {loop!r:.60}")
+        validate_variants(loop, variants, name)
+        self.name, self.loop = name, loop
+        self.kwargs = dict(options)
+        if estimates is not None and simulation.takes_estimates(loop):
+            self.kwargs['estimates'] = estimates
+        run = simulation.CheckedRun(      # simulate's own checks
+            loop, timepts, v, self.kwargs.get('estimates'),
+            options.get('initial_state'), options.get('state_bounds'),
+            options.get('step_budget'), options.get('solve_ivp_kwargs'))
+        self.timepts, self.v = run.timepts, run.v
+        self.path = simulation_path(loop, options)
+        if measure_key is None:
+            self.keys = [f'{name}/{index}' for index in range(len(variants))]
+            return
+        settings = {
+            'timepts': run.timepts, 'v': run.v, 'initial state': run.x0,
+            'solve_ivp_kwargs': run.kwargs, 'path': self.path,
+            'measure': measure_key,
+            'options': {k: options.get(k, _SIGNATURE[k].default)
+                        for k in _OPTIONS
+                        if k not in ('initial_state', 'solve_ivp_kwargs')}}
+        self.keys = run_keys(loop_fingerprint(loop), settings, variants)
 
 
-def _finish_record(record, result, measure):
-    """Fill a record from a response, or from the exception of its run."""
+def _shipped(plan, measure):
     try:
-        if isinstance(result, Exception):
-            raise result
-        record['metrics'] = measure(result)
-        record['ok'] = True
-    except Exception as error:      # recorded: one failure stops no other
-        record['error'] = f"{type(error).__name__}: {error}"
-    return record
-
-
-def _chunk_records(payload):
-    """Simulate one loop on a chunk of variants; yield their records.
-
-    A chunk of several variants is integrated together (`simulate_batch`);
-    with `batch_size` 1, or where the caller asked for python-control,
-    each variant runs apart (`simulate`).  Records are yielded one by one
-    as they are measured, so that each can be saved at once.
-    """
-    loop, measure, name, indices, variants, timepts, v, kwargs, \
-        batch_size = payload
-    records = [_record(name, index, variant)
-               for index, variant in zip(indices, variants, strict=True)]
-    apart = batch_size == 1 or len(variants) == 1 or \
-        not kwargs.get('use_fast_path', True)
-    if apart:
-        results = []
-        for variant in variants:
-            try:
-                results.append(simulate(loop, timepts, v,
-                                        params=dict(variant), **kwargs))
-            except Exception as error:
-                results.append(error)
-    else:
-        batch_kwargs = {k: a for k, a in kwargs.items()
-                        if k != 'use_fast_path'}
-        try:
-            results = simulate_batch(
-                loop, timepts, v, [dict(p) for p in variants],
-                batch_size=batch_size, return_exceptions=True,
-                **batch_kwargs)
-        except Exception as error:  # the whole chunk refused
-            results = [error] * len(variants)
-    for record, result in zip(records, results, strict=True):
-        yield _finish_record(record, result, measure)
-
-
-def _run_chunk(payload):
-    """`_chunk_records` as a list (what a worker sends back)."""
-    return list(_chunk_records(payload))
-
-
-def _progress_bar(total, enabled):
-    if not enabled:
-        return None
-    from tqdm.auto import tqdm
-    return tqdm(total=total, desc='sweep', unit='run')
-
-
-def _run_shipped(loop_and_measure, rest):
-    """`_run_chunk` in a worker, the loop and measure sent cloudpickled.
-
-    python-control's interconnected systems hold closures that the
-    standard pickle (what process pools use) refuses.
-    """
-    loop, measure = pickle.loads(loop_and_measure)
-    return _run_chunk((loop, measure, *rest))
-
-
-def _jsonable(value):
-    """Parameters and metrics as JSON types (arrays as nested lists)."""
-    if isinstance(value, dict):
-        return {key: _jsonable(item) for key, item in value.items()}
-    if isinstance(value, list | tuple | np.ndarray):
-        return np.asarray(value, dtype=float).tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _read_record_file(path):
-    """Finished records of a record file, by (loop, index).
-
-    A last line cut short by an interruption is ignored: that run is
-    simply missing and runs again.
-    """
-    done = {}
-    try:
-        with open(path) as file:
-            lines = file.read().splitlines()
-    except FileNotFoundError:
-        return done
-    for line in lines:
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        done[(record['loop'], record['index'])] = record
-    return done
+        return ship(plan.loop, measure)
+    except Exception as error:
+        raise TypeError(
+            f"loop '{plan.name}' or the measure cannot be sent to the "
+            f"executor's workers ({type(error).__name__}: {error}); run "
+            "without an executor") from error
 
 
 def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
-          progress=True, measure=None, record_file=None, batch_size=None,
-          **simulate_kwargs):
-    """Simulate every loop on every variant and record the metrics.
+          progress=True, measure=None, store=None, study=None,
+          batch_size=None, **simulate_kwargs):
+    """Simulate every loop on every variant and record the measure of each.
 
     Parameters
     ----------
@@ -145,201 +115,123 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         'pid': pid_loop()}``).
     variants : list of dict
         Parameter overrides, any names `simulate` takes (plant parameters,
-        gains); a `Variant` also gives its label.
+        gains); a `Variant` also gives its label and factors.
     timepts, v : array_like
         Time points and set-point, as for `simulate`, shared by all runs.
     estimates : dict, optional
         Initial estimates, applied to the loops that have an adaptive law.
-    executor : concurrent.futures.Executor, optional
-        Runs the chunks of variants (a process pool, or a Dask or Ray
-        executor); in this process, one after the other, when None.  The
-        records are the same either way (to the solver's tolerance where
-        the chunks differ).
+    executor : optional
+        Runs the tasks: a `concurrent.futures.Executor` (a process pool),
+        a Dask ``distributed.Client``, or a `RayExecutor`; in this process,
+        one task after the other, when None.  Workers only compute; this
+        process writes.  A task holds several runs of a loop (integrated
+        together), so that a pool is not slower than running here.
     progress : bool, optional
-        Show a progress bar (tqdm; in notebooks too).
-    record_file : str or path, optional
-        A JSON-lines file to which each record is appended as soon as its
-        run finishes, so that an interrupted sweep (Ctrl-C, a killed
-        worker) keeps what it finished.  Records already in the file are
-        not run again: rerunning the same sweep resumes it.  A record in
-        the file for the same loop and variant index but other parameters
-        is an error (the file belongs to another study).
-    batch_size : int, optional
-        Variants of a loop integrated together (`simulate_batch`) in one
-        chunk, each chunk one task of the executor; 1 runs every variant
-        apart with `simulate`.  By default, without an executor, chunks of
-        `CHUNK` (64) variants, within which `simulate_batch` chooses the
-        batch size by measurement; with an executor one variant per task
-        (a killed worker then loses one run; give a batch_size to
-        integrate chunks in the workers, at least as many as workers).
+        Show a progress bar of runs done and failed (tqdm: a widget in a
+        notebook where ipywidgets is installed, text otherwise).
     measure : callable, optional
-        Maps a response to the record's ``metrics`` dict; `metrics` by
-        default.  It runs where the simulation runs, so only
-        the numbers travel back from a worker.
+        Maps a response to the record's ``metrics`` (`metrics` by
+        default); its value must be storable (JSON types; numpy numbers
+        and arrays are converted, arrays and tuples to lists).  It runs
+        where the simulation runs: only its value travels back.
+    store : str or path, optional
+        An SQLite file (`systems.store`) to which each record is written
+        as its run finishes, under a key that hashes everything that
+        determines it (`systems.fingerprint`: the loop, the variant, time
+        grid, set-point, initial state, options, simulation path, measure
+        and the toolbox's source).  Runs the store holds under the same
+        key are not run again: calling the same sweep again resumes it,
+        and any change recomputes.  Several studies, and several processes
+        sweeping one study (each run is computed once), share a file.
+    study : str, optional
+        The study's name in the store (`load_records` selects by it); a
+        later call with the same name redefines the study as its own runs
+        (the former runs' records stay in the store, reusable).  By
+        default a name made from the study's content.
+    batch_size : int, optional
+        Variants of a loop per task, integrated together; 1 runs every
+        variant alone (`simulate`).  The first run goes alone, here.  By
+        default 64 per task without an executor; with one, about one task
+        per worker (at most 64 runs), each with at least
+        `systems.dispatch.LEAST_RUNS` runs of the loop's path (about half
+        a second of work): runs left that would not fill two such tasks
+        run here, which no executor would beat.  Counted, never timed:
+        the same sweep forms the same tasks on any load.
     **simulate_kwargs
-        Passed to `simulate` (``solve_ivp_method``, ``solve_ivp_kwargs``,
-        ``initial_state``).
+        `simulate`'s options (``solve_ivp_method``, ``solve_ivp_kwargs``,
+        ``initial_state``, ``state_bounds``, ``step_budget``, ``path``).
 
     Returns
     -------
     list of dict
         One record per (loop, variant), loops outermost, in the given
-        order: ``loop`` (name), ``index`` (of the variant), ``label``,
-        ``params``, ``ok``, ``error``
-        (None or the message of the exception the run raised) and
-        ``metrics`` (the dict of `measure`, None if the run failed).
+        order (`systems.records`): ``study`` (None without a store),
+        ``loop``, ``index`` (of the variant), ``label``, ``factors``,
+        ``params``, ``ok``, ``error`` (None, or ``'DivergenceError: ...'``
+        for a run whose simulation failed: a result, stored) and
+        ``metrics`` (the measure's value; None for a failed run).
 
     Raises
     ------
-    UnknownNameError
-        Before any run, for a variant naming a parameter that a loop does
-        not have.
-    ValueError, TypeError
-        Before any run, for a variant value that a block refuses (see
-        `validate_params`).
+    TypeError, ValueError, UnknownNameError
+        Before any run: a loop that is not a closed loop, a variant that
+        a loop refuses, `timepts`, `v`, `estimates` or an option that
+        `simulate` would refuse, an unknown keyword (``solve_ivp_methd``),
+        a file that is not a store or cannot be written (`StoreError`), a
+        loop or measure that cannot be keyed (`FingerprintError`) or sent
+        to the executor's workers.
+    MeasureError
+        When the measure raises or returns a value that a store cannot
+        hold (nothing is stored for that run).
+    IncompleteSweepError
+        When the executor fails (a killed worker of a process pool, a
+        failing submit), the store cannot be written, or a simulation
+        raises an error that is not a `SimulationError`; it says how many
+        runs finished (all kept) and that calling again resumes.
+    KeyboardInterrupt
+        Ctrl-C, every finished run kept.
     """
-    loops, variants = dict(loops), list(variants)
-    for name, loop in loops.items():
-        validate_variants(loop, variants, name)
-    timepts = np.asarray(timepts, dtype=float)
+    _check_options(simulate_kwargs)
+    if not isinstance(loops, Mapping):
+        raise TypeError(f"loops must be a dict of name to closed loop "
+                        f"(e.g. {{'pid': systems.pid_loop()}}), got "
+                        f"{type(loops).__name__}")
+    variants = list(variants)
     measure = metrics if measure is None else measure
-    if batch_size is not None and (int(batch_size) != batch_size
-                                   or batch_size < 1):
-        raise ValueError(f"batch_size must be a positive integer or None, "
-                         f"got {batch_size!r}")
-    runs, kwargs_of = [], {}
-    for name, loop in loops.items():
-        kwargs = dict(simulate_kwargs)
-        if estimates is not None and takes_estimates(loop):
-            kwargs['estimates'] = estimates
-        kwargs_of[name] = kwargs
-        runs += [(name, index) for index in range(len(variants))]
-    records = {}
-    if record_file is not None:
-        for key, record in _read_record_file(record_file).items():
-            name, index = key
-            if name not in loops or index >= len(variants):
-                continue
-            if record['params'] != _jsonable(dict(variants[index])):
-                raise ValueError(
-                    f"record file {record_file} holds variant {index} of "
-                    f"loop '{name}' with other parameters: it belongs to "
-                    "another study")
-            records[key] = {**record, 'params': dict(variants[index])}
-    missing = [run for run in runs if run not in records]
-    if batch_size is not None:
-        size = int(batch_size)
+    if not callable(measure):
+        raise TypeError(f"measure must be callable, got {measure!r:.60}")
+    batch_size = check_count('batch_size', batch_size)
+    measure_key = None if store is None else \
+        [measure_name(measure), canonical(measure, 'the measure')]
+    plans = [_Loop(name, loop, variants, timepts, v, estimates,
+                   simulate_kwargs, measure_key)
+             for name, loop in loops.items()]
+    pool = as_pool(executor)
+    shipped = {} if pool.local else {p.name: _shipped(p, measure)
+                                     for p in plans}
+    members = [Member(p.name, index, p.keys[index],
+                      getattr(variant, 'label', None),
+                      storable(dict(getattr(variant, 'factors', {})),
+                               f'the factors of variant {index}'),
+                      storable(dict(variant), f'variant {index}'))
+               for p in plans for index, variant in enumerate(variants)]
+    if store is None:
+        if study is not None:
+            raise TypeError("study names a study in a store: give store too")
+        opened = Memory()
     else:
-        size = CHUNK if executor is None else 1
-    chunks = []
-    for name in loops:
-        indices = [index for loop_name, index in missing
-                   if loop_name == name]
-        chunks += [(name, indices[k:k + size])
-                   for k in range(0, len(indices), size)]
-
-    def payload(name, indices):
-        return (name, indices, [variants[k] for k in indices], timepts, v,
-                kwargs_of[name], batch_size)
-
-    def finish(chunk_records):
-        for record in chunk_records:
-            records[(record['loop'], record['index'])] = record
-        if record_file is not None:
-            with open(record_file, 'a') as file:
-                for record in chunk_records:
-                    file.write(json.dumps(_jsonable(record)) + '\n')
-        if bar is not None:
-            bar.update(len(chunk_records))
-
-    bar = _progress_bar(len(missing), progress)
+        study_id = digest([[m.loop, m.index, m.key, m.label, m.factors]
+                           for m in members])
+        study = study_id[:16] if study is None else str(study)
+        opened = Store(store)
     try:
-        if executor is None:
-            for name, indices in chunks:
-                for record in _chunk_records((loops[name], measure,
-                                              *payload(name, indices))):
-                    finish([record])
-        else:
-            shipped = {name: cloudpickle.dumps((loop, measure))
-                       for name, loop in loops.items()}   # once per loop
-            futures = [executor.submit(_run_shipped, shipped[name],
-                                       payload(name, indices))
-                       for name, indices in chunks]
-            for future in as_completed(futures):
-                finish(future.result())
+        if store is not None:
+            opened.register(study, study_id, members, {
+                'loops': [p.name for p in plans], 'variants': len(variants),
+                'measure': measure_key[0]})
+        results = Dispatch(plans, variants, measure, batch_size, pool,
+                           shipped, opened, study, progress).run()
     finally:
-        if bar is not None:
-            bar.close()
-    return [records[run] for run in runs]
-
-
-def records_to_rows(records):
-    """Flat rows for a table: ``params.<name>`` and ``metrics.<name>``.
-
-    Parameter values are JSON-encoded when they are not plain numbers
-    (``Gamma`` as a matrix, say), so that `read_csv` can restore them.
-    """
-    rows = []
-    for record in records:
-        row = {'loop': record['loop'], 'label': record.get('label'),
-               'ok': record['ok'], 'error': record['error']}
-        for name, value in record['params'].items():
-            row[f'params.{name}'] = (
-                float(value) if np.ndim(value) == 0
-                else json.dumps(np.asarray(value).tolist()))
-        for name, value in (record['metrics'] or {}).items():
-            row[f'metrics.{name}'] = value
-        rows.append(row)
-    return rows
-
-
-def write_csv(records, path):
-    """Write sweep records to a CSV file (one row per record)."""
-    rows = records_to_rows(records)
-    columns = list(dict.fromkeys(key for row in rows for key in row))
-    with open(path, 'w', newline='') as file:
-        writer = csv.DictWriter(file, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-
-
-def _cell(text):
-    if text == '':
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        return json.loads(text) if text.startswith('[') else text
-
-
-def read_csv(path):
-    """Read records written by `write_csv` (labels and errors as text)."""
-    records = []
-    with open(path, newline='') as file:
-        for row in csv.DictReader(file):
-            params, values = {}, {}
-            for key, text in row.items():
-                if key.startswith('params.') and text != '':
-                    value = _cell(text)
-                    params[key[7:]] = (np.asarray(value)
-                                       if isinstance(value, list) else value)
-                elif key.startswith('metrics.') and text != '':
-                    values[key[8:]] = float(text)
-            ok = row['ok'] == 'True'
-            records.append({
-                'loop': row['loop'], 'label': row['label'] or None,
-                'params': params, 'ok': ok, 'error': row['error'] or None,
-                'metrics': values if ok else None})
-    return records
-
-
-def to_dataframe(records):
-    """Records as a pandas DataFrame (pandas is optional, not required)."""
-    try:
-        import pandas as pd
-    except ImportError:
-        raise ImportError("to_dataframe needs pandas, which the toolbox "
-                          "does not depend on; install it or use "
-                          "write_csv") from None
-    return pd.DataFrame(records_to_rows(records))
-
+        opened.close()
+    return [make_record(study, m.loop, m.index, variants[m.index],
+                        results[m.key]) for m in members]

@@ -100,6 +100,18 @@ def physical_grid(**levels):
             for combination in itertools.product(*levels.values())]
 
 
+def _check_range(name, bounds):
+    """A factor's range: two finite real numbers, 0 <= low <= high."""
+    try:
+        low, high = (float(bound) for bound in bounds)
+    except (TypeError, ValueError):
+        raise TypeError(f"range of '{name}' must be two numbers (low, "
+                        f"high), got {bounds!r}") from None
+    if not (np.isfinite(low) and np.isfinite(high) and 0 <= low <= high):
+        raise ValueError(f"range of '{name}' must be finite with 0 <= low "
+                         f"<= high, got {bounds!r}")
+
+
 def random_variants(n, *, seed=0, **ranges):
     """Seeded random variants, each factor uniform over its range.
 
@@ -116,15 +128,23 @@ def random_variants(n, *, seed=0, **ranges):
     Returns
     -------
     list of Variant
+
+    Raises
+    ------
+    UnknownNameError
+        For a factor not in `FACTORS`.
+    TypeError, ValueError
+        For a range that is not two finite numbers with
+        ``0 <= low <= high`` (naming the factor), or a bad `n`.
     """
     if int(n) != n or n < 0:
         raise ValueError(f"n must be a nonnegative integer, got {n!r}")
-    rng = np.random.default_rng(seed)
+    unknown = sorted(set(ranges) - set(FACTORS))
+    if unknown:
+        raise UnknownNameError('variation factor', unknown, FACTORS)
     for name, bounds in ranges.items():
-        low, high = bounds
-        if not 0 <= low <= high:
-            raise ValueError(f"range of '{name}' must satisfy "
-                             f"0 <= low <= high, got {bounds!r}")
+        _check_range(name, bounds)
+    rng = np.random.default_rng(seed)
     return [physical_variant(**{name: rng.uniform(*bounds)
                                 for name, bounds in ranges.items()})
             for _ in range(int(n))]

@@ -16,22 +16,35 @@ import numpy as np
 import pytest
 
 import systems
-from systems.studies import pass_ratio, run_study, study_grid
+from systems.studies import STUDY_NAME, pass_ratio, run_study, study_grid
 
 GRID = study_grid()
 LABELS = [variant.label for variant in GRID]
 
 
 @pytest.fixture(scope='module')
-def study():
+def study_records(tmp_path_factory):
+    store = tmp_path_factory.mktemp('study') / 'study.db'
     with ProcessPoolExecutor(max_workers=2) as executor:
-        records = run_study(executor=executor)
+        records = run_study(executor=executor, store=store)
     assert all(record['ok'] for record in records), [
         record['error'] for record in records if not record['ok']]
+    return store, records
+
+
+@pytest.fixture(scope='module')
+def study(study_records):
     by_loop = {'adaptive': {}, 'pid': {}}
-    for record in records:
+    for record in study_records[1]:
         by_loop[record['loop']][record['label']] = record['metrics']
     return by_loop
+
+
+def test_the_study_is_kept_in_its_store(study_records):
+    store, records = study_records
+    assert systems.load_records(store, study=STUDY_NAME) == records
+    # A second call reads the finished study back from its store.
+    assert run_study(store=store) == records
 
 
 def test_the_grid_has_at_least_twenty_cases():
