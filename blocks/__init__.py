@@ -20,6 +20,7 @@ from .adaptive_law import adaptive_law
 from .angle_sensor import angle_sensor
 from .arm import arm
 from .current_controller import pi_current_controller
+from .feedforward_pid import feedforward_pid_controller
 from .ideal_current import ideal_current_source
 from .kfilters import kfilters
 from .monitor import lyapunov_monitor
@@ -46,7 +47,8 @@ from .reference_model import reference_model
 
 __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
            'kfilters', 'lyapunov_monitor', 'motor', 'pi_current_controller',
-           'pid_position_controller', 'reference_model',
+           'pid_position_controller', 'feedforward_pid_controller',
+           'reference_model',
            'ESTIMATE_SIGNALS', 'FILTER_SIGNALS', 'REFERENCE_SIGNALS',
            'observer_p0',
            'Block', 'Kernel', 'Expansion', 'Declaration', 'declaration',

@@ -6,35 +6,41 @@ axis labels with units and a legend.  Figures 1-6 are the seed paper's
 (its figures did not survive the text; their captions did); figures 7 and
 8 compare the adaptive loop with the PID baseline and show the Lyapunov
 function V2 with and without the ideal-current assumption.
-`paper_figures` makes all eight.
+`paper_figures` makes all eight (figure 8, `plot_lyapunov`, lives in
+`systems.lyapunov_figure`; the shared styles and axes in `systems.plotting`).
 
 The figures are made with `matplotlib.pyplot`, so that a notebook shows
 them; a script saving many of them should close each one
 (``plt.close(fig)``) after saving it.
 """
 
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.lines import Line2D
 
-from blocks import observer_p0
-
-from .parameters import NOMINAL_GAINS, NOMINAL_PLANT
+from .lyapunov_figure import plot_lyapunov
+from .parameters import NOMINAL_PLANT
+from .plotting import REFERENCE_STYLE as _REFERENCE_STYLE
+from .plotting import SETPOINT_STYLE as _SETPOINT_STYLE
+from .plotting import TRUE_STYLE as _TRUE_STYLE
+from .plotting import figure as _figure
+from .plotting import finish as _finish
+from .plotting import setpoint as _setpoint
+from .plotting import signal as _signal
 
 __all__ = ['plot_tracking', 'plot_tracking_error', 'plot_current',
            'plot_voltage', 'plot_observer_error', 'plot_estimates',
            'plot_comparison', 'plot_lyapunov', 'paper_figures',
-           'FIGURE_NAMES']
+           'FIGURE_NAMES', 'DRIVE_LIMIT']
 
 #: File stems of the figures of `paper_figures`, in order.
 FIGURE_NAMES = ('1_tracking', '2_tracking_error', '3_current', '4_voltage',
                 '5_observer_error', '6_estimates', '7_adaptive_vs_pid',
                 '8_lyapunov')
 
-_TIME_LABEL = 'time $t$ [s]'
-_SETPOINT_STYLE = {'color': '0.55', 'linestyle': ':', 'linewidth': 1.2}
-_REFERENCE_STYLE = {'color': 'k', 'linestyle': '--', 'linewidth': 1.0}
-_TRUE_STYLE = {'color': 'k', 'linestyle': '--', 'linewidth': 1.2}
+#: A drive's voltage limit for this arm [V]: the 24 V drive that the
+#: README and the notebooks speak of, drawn on figure 4 of
+#: `paper_figures` (whose runs have no limit, ``u_max`` infinite).
+DRIVE_LIMIT = 24.0
+
 #: Plain-language names and units of the estimated parameters (eq. (11):
 #: eta2' = b0*i - a1*eta2 - a2*sin(eta1)).
 _ESTIMATES = (
@@ -43,41 +49,6 @@ _ESTIMATES = (
     ('b0', 'b0_hat', '$b_0$ (acceleration per current)', 'rad/(A s$^2$)'),
     ('p', 'p_hat', '$p = 1/b_0$', 'A s$^2$/rad'),
 )
-
-
-def _signal(resp, name):
-    """Output `name` of `resp`, with a message saying what is missing."""
-    if name not in resp.output_labels:
-        raise ValueError(
-            f"the response has no output '{name}' (it has "
-            f"{', '.join(resp.output_labels)}); plot a loop that has it")
-    return np.asarray(resp.outputs[name])
-
-
-def _figure(title, nrows=1, ncols=1, height=3.6, width=8.0, sharex=True):
-    """A figure with a title and a grid of axes sharing the time axis."""
-    fig, axes = plt.subplots(nrows, ncols, sharex=sharex, squeeze=False,
-                             figsize=(width, height * nrows),
-                             layout='constrained')
-    fig.suptitle(title)
-    for ax in axes.flat:
-        ax.grid(True, alpha=0.3)
-    for ax in axes[-1] if sharex else axes.flat:
-        ax.set_xlabel(_TIME_LABEL)
-    return fig, axes
-
-
-def _finish(ax, ylabel, resp, legend=True, loc='best'):
-    """Label an axis, fit it to the record's time span, add the legend."""
-    ax.set_ylabel(ylabel)
-    ax.set_xlim(resp.time[0], resp.time[-1])
-    if legend:
-        ax.legend(loc=loc, fontsize='small')
-
-
-def _setpoint(ax, resp, label='set-point $v$'):
-    v = np.broadcast_to(resp.inputs['v'], np.shape(resp.time))
-    ax.plot(resp.time, v, label=label, **_SETPOINT_STYLE)
 
 
 def plot_tracking(resp):
@@ -134,7 +105,7 @@ def plot_tracking_error(resp):
 
 
 def plot_current(resp):
-    """Figure 3: the armature current and its command.
+    """Figure 3: the armature current, its command and the current error.
 
     Parameters
     ----------
@@ -144,12 +115,15 @@ def plot_current(resp):
     Returns
     -------
     Figure
-        Current [A] against time [s]: the command ``i_ref`` of the position
-        controller and the armature current ``i`` that the PI current loop
-        makes follow it.
+        Upper panel: current [A] against time [s], the command ``i_ref``
+        of the position controller and the armature current ``i`` that
+        the PI current loop makes follow it (the two overlap at this
+        scale); lower panel: the current error ``i_ref - i`` [A], the PI
+        loop's lag, with its largest value marked.
     """
-    fig, axes = _figure('Motor armature current')
-    ax = axes[0, 0]
+    fig, axes = _figure('Motor armature current and the current loop\'s '
+                        'error', nrows=2, height=2.8)
+    ax, lag = axes[:, 0]
     ax.plot(resp.time, _signal(resp, 'i_ref'),
             label=r'current command $i_{ref}$ (controller output)',
             **_REFERENCE_STYLE)
@@ -157,43 +131,63 @@ def plot_current(resp):
             linewidth=1.6, alpha=0.8)
     ax.axhline(0, color='k', linewidth=0.6)
     _finish(ax, 'current [A]', resp)
+    error = _signal(resp, 'i_ref') - _signal(resp, 'i')
+    lag.plot(resp.time, error, color='tab:purple',
+             label=r'current error $i_{ref} - i$')
+    k = int(np.argmax(np.abs(error)))
+    lag.plot(resp.time[k], error[k], 'o', mfc='none', color='tab:red',
+             clip_on=False,
+             label=f'largest: {error[k]:.2f} A at t = {resp.time[k]:g} s')
+    lag.axhline(0, color='k', linewidth=0.6)
+    _finish(lag, r'$i_{ref} - i$ [A]', resp)
     return fig
 
 
-def plot_voltage(resp, spike_factor=1.5, zoom=0.06):
-    """Figure 4: the motor input voltage, with a zoom on each step.
+def plot_voltage(resp, detail=None, *, drive_limit=None,
+                 limit_simulated=False, spike_factor=1.5):
+    """Figure 4: the motor input voltage, and one set-point step resolved.
 
-    Right after a step in the set-point the voltage jumps for about one
-    sample: the reference model's ``yr''`` jumps with ``v``, so does the
-    current command, and the PI current controller passes the jump of
-    ``i_ref - i`` straight to ``u`` through its gain ``kp``.  Such spikes
-    are drawn in full and marked with their value; the lower panel shows
-    the samples just after each step.
+    Right after a step in the set-point the voltage jumps: the reference
+    model's ``yr''`` jumps with ``v``, so does the current command, and
+    the PI current controller passes the jump of ``i_ref - i`` straight
+    to ``u`` through its gain ``kp``.  The current then catches up with
+    its command through the current loop's lag (time constant ``L/kp``,
+    1 ms with the nominal gains), and the voltage falls back with it: a
+    decay of a millisecond or two, which samples 5 ms apart cannot show.
+    The upper panel draws the whole record and marks these spikes; the
+    lower panel draws `detail`, the step simulated again on a fine grid
+    (`systems.paper.resolve_step`), with the set-point, whose step is a
+    ramp between two samples (python-control interpolates inputs).
 
     Parameters
     ----------
     resp : TimeResponseData
         Response with output ``u`` (a loop with the motor, not an ideal
         current source) and input ``v``.
+    detail : systems.paper.StepDetail, optional
+        The step on a fine grid; without it the figure has one panel.
+    drive_limit : float, optional
+        A drive's voltage limit [V], drawn at ``+-drive_limit``.
+    limit_simulated : bool, optional
+        Whether the run had that limit (``u_max``); the legend says so.
     spike_factor : float, optional
         Samples within 25 ms after a step whose ``|u|`` exceeds
         `spike_factor` times the largest ``|u|`` elsewhere are marked.
-    zoom : float, optional
-        Length of the record shown after each step in the lower panel [s].
 
     Returns
     -------
     Figure
-        Upper panel: voltage [V] against time [s]; lower panel: voltage
-        against the time since each set-point step [ms].
+        Upper panel: voltage [V] against time [s]; lower panel (with
+        `detail`): voltage [V] and set-point [rad] against the time since
+        the step [ms], with the time the current error takes to fall to
+        1/e of its peak.
     """
     t, u = np.asarray(resp.time), _signal(resp, 'u')
-    fig, axes = _figure('Motor input voltage', nrows=2, height=3.0,
-                        sharex=False)
-    whole, close = axes[:, 0]
+    fig, axes = _figure('Motor input voltage', nrows=1 + (detail is not None),
+                        height=3.0, sharex=False)
+    whole = axes[0, 0]
     whole.plot(t, u, label='input voltage $u$', linewidth=1.2)
-    starts = _step_starts(resp)
-    spikes = _spikes(t, u, starts, spike_factor)
+    spikes = _spikes(t, u, _step_starts(resp), spike_factor)
     if spikes.size:
         whole.plot(t[spikes], u[spikes], 'o', markersize=5, mfc='none',
                    color='tab:red',
@@ -202,27 +196,58 @@ def plot_voltage(resp, spike_factor=1.5, zoom=0.06):
             whole.annotate(f'{u[k]:.0f} V', (t[k], u[k]), xytext=(6, 0),
                            textcoords='offset points', fontsize='small',
                            color='tab:red', va='center')
+    if drive_limit is not None:
+        _limit_lines(whole, drive_limit, limit_simulated)
     whole.axhline(0, color='k', linewidth=0.6)
-    _finish(whole, 'voltage $u$ [V]', resp, loc='lower left')
-
-    v = np.broadcast_to(resp.inputs['v'], t.shape)
-    dt_ms = 1000 * (t[1] - t[0])
-    for k in starts:
-        dt = t[1] - t[0]
-        window = (t >= t[k] - 2.5 * dt) & (t <= t[k] + zoom + dt / 2)
-        label = (f'step at t = {t[k]:g} s: $v$ = {v[k - 1]:g} -> {v[k]:g}'
-                 f' rad' if k > 0 else f'start: $v$ = {v[0]:g} rad, '
-                 rf'$\theta$ = {_signal(resp, "theta")[0]:g} rad')
-        close.plot(1000 * (t[window] - t[k]), u[window], '.-',
-                   markersize=5, linewidth=1, label=label)
-    close.axhline(0, color='k', linewidth=0.6)
-    close.axvline(0, color='0.5', linewidth=0.8, linestyle=':')
-    close.set_xlabel(f'time since the set-point step [ms] '
-                     f'(one dot per {dt_ms:g} ms sample)')
-    close.set_ylabel('voltage $u$ [V]')
-    close.set_xlim(-2 * dt_ms, 1000 * zoom)
-    close.legend(fontsize='small', loc='best', ncols=2)
+    _finish(whole, 'voltage $u$ [V]', resp, loc='upper right')
+    if detail is not None:
+        _step_panel(axes[1, 0], resp, detail)
     return fig
+
+
+def _limit_lines(ax, limit, simulated):
+    label = (f'drive limit $\\pm${limit:g} V'
+             + ('' if simulated else ' (not simulated: this run has none)'))
+    for sign in (1, -1):
+        ax.axhline(sign * limit, color='tab:orange', linestyle='--',
+                   linewidth=1.0, label=label if sign > 0 else None)
+
+
+def _step_panel(close, resp, detail):
+    """The lower panel of figure 4: one step on its fine grid."""
+    step, fine = detail
+    t, u = np.asarray(fine.time), _signal(fine, 'u')
+    ms = 1e3 * (t - step)
+    dt_ms = 1e3 * (t[1] - t[0])
+    close.plot(ms, u, '.-', markersize=2.5, linewidth=1.0,
+               label=f'$u$, simulated every {dt_ms:g} ms')
+    coarse = (resp.time >= t[0]) & (resp.time <= t[-1])
+    close.plot(1e3 * (resp.time[coarse] - step), _signal(resp, 'u')[coarse],
+               'o', mfc='none', color='0.3', markersize=6,
+               label=f'the record\'s samples, '
+               f'{1e3 * (resp.time[1] - resp.time[0]):g} ms apart')
+    error = _signal(fine, 'i_ref') - _signal(fine, 'i')
+    peak = int(np.argmax(np.abs(error)))
+    below = np.flatnonzero(np.abs(error[peak:]) <= np.abs(error[peak])
+                           / np.e)
+    if below.size:
+        decay = ms[peak + below[0]] - ms[peak]
+        close.axvspan(ms[peak], ms[peak + below[0]], color='tab:green',
+                      alpha=0.15, label=f'current error $i_{{ref}} - i$ '
+                      f'falls to 1/e in {decay:.1f} ms\n(the current loop\'s '
+                      f'time constant $L/k_p$ sets the decay)')
+    close.axhline(0, color='k', linewidth=0.6)
+    close.set_xlim(ms[0], ms[-1])
+    close.set_xlabel(f'time since the set-point step at t = {step:g} s [ms]')
+    close.set_ylabel('voltage $u$ [V]')
+    ramp = close.twinx()
+    ramp.plot(ms, np.broadcast_to(fine.inputs['v'], t.shape),
+              label='set-point $v$ (right axis): its step is a ramp '
+              'between two samples', **_SETPOINT_STYLE)
+    ramp.set_ylabel('set-point $v$ [rad]')
+    handles = [h for ax in (close, ramp)
+               for h in ax.get_legend_handles_labels()[0]]
+    close.legend(handles=handles, fontsize='small', loc='upper right')
 
 
 def _step_starts(resp):
@@ -283,13 +308,22 @@ def plot_estimates(resp, truth=None):
     Figure
         Four panels (a1, a2, b0 and p = 1/b0), each with the estimate and
         the true value; the legend gives the estimate's start and end
-        values and the true value in numbers.
+        values and the true value in numbers.  A line under the title says
+        why flat estimates far from the true values are expected: a few
+        set-point steps are not persistently exciting, and the design
+        makes the tracking error vanish, not the parameter error.
     """
     truth = NOMINAL_PLANT if truth is None else truth
     true = {'a1': truth['a1'], 'a2': truth['a2'], 'b0': truth['b0'],
             'p': 1 / truth['b0']}
     fig, axes = _figure('Parameter estimates against the true values',
                         nrows=2, ncols=2, height=3.2, width=10.0)
+    fig.supxlabel(
+        'Flat and far from the true values, as expected: a few set-point '
+        'steps are not persistently exciting (they do not separate\n'
+        'friction, gravity and torque constant), and the design needs the '
+        'estimates only to make the tracking error vanish, not to '
+        'converge.', fontsize='medium', color='0.25')
     for ax, (key, signal, label, unit) in zip(axes.flat, _ESTIMATES,
                                               strict=True):
         estimate = _signal(resp, signal)
@@ -344,98 +378,27 @@ def plot_comparison(responses):
     return fig
 
 
-def plot_lyapunov(responses, gains=None):
-    """Figure 8: the Lyapunov function V2 of the interlaced design.
-
-    With the current equal to its command (the design's assumption) V2 can
-    only decrease, by exactly what it dissipates (text after eq. (10))::
-
-        V2' = -(c1*z1^2 + c2*z2^2 + |eps|^2/d1)
-
-    With the motor and the PI current loop in between neither is
-    guaranteed.  V2 is the sum of a parameter-error part (``thetatilde'
-    Gamma^-1 thetatilde/2 + |b0|/(2 gamma_p) ptilde^2``) and a tracking
-    and observer part (``z1^2/2 + z2^2/2 + eps' P0 eps/(2 d1)``); both are
-    drawn, since the first can dwarf the second.
-
-    Parameters
-    ----------
-    responses : dict
-        Legend label -> `TimeResponseData` of adaptive loops with their
-        monitor (outputs ``V, dissipated, z1, z2, eps1, eps2``).
-    gains : dict, optional
-        ``k1, k2, d1`` of the loops (default `NOMINAL_GAINS`), for P0 and
-        the tracking and observer part.
-
-    Returns
-    -------
-    Figure
-        Three panels against time [s]: V2 and its tracking and observer
-        part on a log scale; the change ``V2(t) - V2(0)``; and the residual
-        of the identity, ``V2(t) - V2(0) + integral of (c1*z1^2 + c2*z2^2
-        + |eps|^2/d1)``, zero when the design's assumption holds.
-    """
-    gains = {**NOMINAL_GAINS, **(gains or {})}
-    P0 = observer_p0(gains['k1'], gains['k2'])
-    fig, axes = _figure('Lyapunov function $V_2$ of the interlaced design',
-                        nrows=3, height=2.8)
-    level, change, residual = axes[:, 0]
-    # The loops' curves may coincide: the first is drawn widest.
-    widths = np.linspace(2.8, 1.2, max(2, len(responses)))
-    for (name, resp), color, width in zip(responses.items(), _colors(),
-                                          widths, strict=False):
-        V = _signal(resp, 'V')
-        eps = np.vstack([_signal(resp, 'eps1'), _signal(resp, 'eps2')])
-        signals = (_signal(resp, 'z1')**2 + _signal(resp, 'z2')**2) / 2 \
-            + np.einsum('it,ij,jt->t', eps, P0, eps) / (2 * gains['d1'])
-        style = {'color': color, 'linewidth': width, 'alpha': 0.8}
-        level.plot(resp.time, V, label=name, **style)
-        level.plot(resp.time, signals, linestyle='--', **style)
-        change.plot(resp.time, V - V[0], label=name, **style)
-        residual.plot(resp.time, V - V[0] + _signal(resp, 'dissipated'),
-                      label=name, **style)
-    level.set_yscale('log', nonpositive='mask')
-    low, high = level.get_ylim()
-    level.set_ylim(low, high * 1e5)           # room for the legend
-    first = next(iter(responses.values()))
-    _finish(level, '$V_2$ and its parts (log scale)', first, legend=False)
-    # Colours name the loops; the line style names the part of V2.
-    handles, _ = level.get_legend_handles_labels()
-    handles += [
-        Line2D([], [], color='k', label='$V_2$ = parameter-error part + '
-               'tracking and observer part'),
-        Line2D([], [], color='k', linestyle='--',
-               label=r'tracking and observer part $z_1^2/2 + z_2^2/2 + '
-               r'\varepsilon^T P_0 \varepsilon/(2 d_1)$')]
-    level.legend(handles=handles, loc='upper center', ncols=2,
-                 fontsize='small')
-    for ax in (change, residual):
-        ax.axhline(0, color='k', linewidth=0.6)
-    _finish(change, '$V_2(t) - V_2(0)$', first)
-    _finish(residual, 'identity residual\n$V_2(t) - V_2(0)$ + dissipated',
-            first)
-    return fig
-
-
-def _colors():
-    return plt.rcParams['axes.prop_cycle'].by_key()['color']
-
-
-def paper_figures(adaptive, pid, adaptive_ideal, truth=None):
+def paper_figures(adaptive, pid, adaptive_ideal, step_detail=None,
+                  truth=None, drive_limit=DRIVE_LIMIT):
     """All eight figures of the simulation section.
 
     Parameters
     ----------
     adaptive : TimeResponseData
         The adaptive loop with the motor and PI current loop, and its
-        monitor (`systems.adaptive_loop()`).
+        monitor (`systems.adaptive_loop()`), without a voltage limit.
     pid : TimeResponseData
         The PID baseline on the same scenario (`systems.pid_loop()`).
     adaptive_ideal : TimeResponseData
         The adaptive loop with an ideal current
         (`systems.adaptive_loop(ideal_current=True)`).
+    step_detail : systems.paper.StepDetail, optional
+        A step of `adaptive` on a fine grid, for figure 4's lower panel.
     truth : dict, optional
         True ``a1, a2, b0`` (default `NOMINAL_PLANT`).
+    drive_limit : float or None, optional
+        The voltage limit drawn on figure 4 (not simulated), default
+        `DRIVE_LIMIT`; None draws none.
 
     Returns
     -------
@@ -443,11 +406,13 @@ def paper_figures(adaptive, pid, adaptive_ideal, truth=None):
         `FIGURE_NAMES` -> Figure, in order: figures 1-6 of the paper
         (tracking, tracking error, current, voltage, observer error,
         estimates) for `adaptive`, 7 `adaptive` against `pid`, 8 V2 of
-        `adaptive_ideal` and `adaptive`.
+        `adaptive_ideal` and `adaptive`.  ``systems.paper.PaperRuns``
+        holds the arguments: ``paper_figures(**runs._asdict())``.
     """
     figures = [
         plot_tracking(adaptive), plot_tracking_error(adaptive),
-        plot_current(adaptive), plot_voltage(adaptive),
+        plot_current(adaptive),
+        plot_voltage(adaptive, step_detail, drive_limit=drive_limit),
         plot_observer_error(adaptive), plot_estimates(adaptive, truth),
         plot_comparison({'adaptive': adaptive, 'PID': pid}),
         plot_lyapunov({'ideal current (design assumption)': adaptive_ideal,

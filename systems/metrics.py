@@ -1,10 +1,13 @@
 """Tracking and effort metrics of one closed-loop response."""
 
+from typing import NamedTuple
+
 import control as ct
 import numpy as np
 from scipy.integrate import trapezoid
 
-__all__ = ['metrics', 'split_moves', 'move_metrics', 'SETTLING_BAND']
+__all__ = ['metrics', 'split_moves', 'move_metrics', 'lyapunov_rises',
+           'Rise', 'SETTLING_BAND', 'RISE_FLOOR']
 
 #: Settling band, as a fraction of the size of the last set-point move.
 SETTLING_BAND = 0.02
@@ -21,6 +24,30 @@ def _last_move(t, v, theta):
     breaks = np.flatnonzero(np.diff(changes) != 1)
     first = changes[breaks[-1] + 1] if breaks.size else changes[0]
     return t[first], v[first], v[-1] - v[first]
+
+
+def _settling_and_overshoot(t, theta, start, origin, size):
+    """Settling time and overshoot [%] of the move `origin` -> `origin+size`.
+
+    By `control.step_info` on the angle relative to the move's origin,
+    ``theta - origin`` against its final value `size`, timed from the
+    move's start: its band ``|y/yfinal - 1| < SettlingTimeThreshold`` is
+    then the band of `SETTLING_BAND` times the move's size around the
+    final set-point, and its overshoot the excursion past the set-point
+    relative to the move's size.  Two cases step_info does not cover: an
+    angle still outside the band at the end of the record (step_info
+    gives nan; here ``inf``, "not settled"), and one that never reaches
+    90 % of the move (step_info's rise time has no sample to start from,
+    and it raises): not settled, no overshoot.
+    """
+    after = t >= start
+    y, timepts = theta[after] - origin, t[after] - start
+    if not np.any(np.sign(size) * (y - 0.9 * size) >= 0):
+        return np.inf, 0.0
+    info = ct.step_info(y, timepts, yfinal=size,
+                        SettlingTimeThreshold=SETTLING_BAND)
+    settling = info['SettlingTime']
+    return (np.inf if np.isnan(settling) else settling), info['Overshoot']
 
 
 def metrics(resp):
@@ -43,7 +70,11 @@ def metrics(resp):
         size around the final set-point (``inf`` if it never does within the
         record, 0 for a move of size zero); ``overshoot`` [%]: largest
         excursion past the final set-point in the direction of the last
-        move, relative to its size; ``peak_current`` and ``rms_current``
+        move, relative to its size (both by `control.step_info` on
+        ``theta`` minus the move's origin, timed from the move's start,
+        for which its definitions are these; it does not cover an angle
+        that never reaches 90 % of the move: not settled, no overshoot);
+        ``peak_current`` and ``rms_current``
         [A]; ``peak_voltage`` [V] (``nan`` without a voltage, e.g. with an
         ideal current).
     """
@@ -55,21 +86,12 @@ def metrics(resp):
     v = np.broadcast_to(resp.inputs['v'], t.shape) \
         if np.ndim(resp.inputs['v']) == 0 else np.asarray(resp.inputs['v'])
 
-    start, _, size = _last_move(t, v, theta)
-    after = t >= start
-    deviation = theta[after] - v[-1]
+    start, origin, size = _last_move(t, v, theta)
     if size == 0:
         settling, overshoot = 0.0, 0.0
     else:
-        outside = np.flatnonzero(np.abs(deviation) > SETTLING_BAND * abs(size))
-        if outside.size == 0:
-            settling = 0.0
-        elif outside[-1] == deviation.size - 1:
-            settling = np.inf
-        else:
-            settling = t[after][outside[-1] + 1] - start
-        overshoot = max(0.0, 100 * np.max(np.sign(size) * deviation)
-                        / abs(size))
+        settling, overshoot = _settling_and_overshoot(t, theta, start,
+                                                      origin, size)
 
     current = outputs.get('i', np.full_like(t, np.nan))
     voltage = outputs.get('u', np.full_like(t, np.nan))
@@ -119,3 +141,68 @@ def split_moves(resp):
 def move_metrics(resp):
     """`metrics` of each set-point move of a response (see `split_moves`)."""
     return [metrics(piece) for piece in split_moves(resp)]
+
+
+#: Default floor of `lyapunov_rises`, relative to the largest ``|V|``:
+#: changes below it are the solver's rounding at the default tolerances
+#: (rtol 1e-8), not rises.
+RISE_FLOOR = 1e-9
+
+
+class Rise(NamedTuple):
+    """A stretch of samples over which the Lyapunov function rises.
+
+    Attributes
+    ----------
+    start, end : float
+        First and last sample of the stretch [s].
+    amount : float
+        ``V(end) - V(start)``.
+    largest_step : float
+        The largest rise between two consecutive samples of the stretch.
+    largest_step_time : float
+        The sample that ends that largest rise [s].
+    """
+
+    start: float
+    end: float
+    amount: float
+    largest_step: float
+    largest_step_time: float
+
+
+def lyapunov_rises(resp, floor=None):
+    """Where and by how much the Lyapunov function V2 rises.
+
+    With an ideal current the design guarantees ``V2' <= 0``: no rise.
+    With the motor and the PI current loop ``V2`` may rise (the term
+    ``(b0/d1) eps' P0 e2 (i - i_ref)`` has no sign).
+
+    Parameters
+    ----------
+    resp : TimeResponseData
+        A response with output ``V`` (the monitor's V2).
+    floor : float, optional
+        Rises between two samples of at most `floor` are not counted
+        (default `RISE_FLOOR` times the largest ``|V|``).
+
+    Returns
+    -------
+    list of Rise
+        One per maximal run of consecutive samples over which ``V`` rises
+        by more than `floor` from one sample to the next, in time order.
+    """
+    t = np.asarray(resp.time)
+    V = np.asarray(resp.outputs['V'])
+    floor = RISE_FLOOR * np.max(np.abs(V)) if floor is None else floor
+    rising = np.diff(V) > floor
+    edges = np.flatnonzero(np.diff(np.concatenate(
+        [[False], rising, [False]]).astype(int)))
+    stretches = []
+    for first, last in zip(edges[::2], edges[1::2], strict=True):
+        steps = np.diff(V[first:last + 1])
+        k = int(np.argmax(steps))
+        stretches.append(Rise(float(t[first]), float(t[last]),
+                              float(V[last] - V[first]), float(steps[k]),
+                              float(t[first + k + 1])))
+    return stretches

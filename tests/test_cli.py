@@ -1,45 +1,61 @@
 """The ``interlaced`` command and the scenario helpers it is built from.
 
-The full command (three simulations, about 10 s) runs once, in-process,
-in a module fixture; the other tests use short scenarios.
+The full command (three simulations and a resolved step) runs once,
+in-process, in a module fixture; the other runs use one short move.
 """
 
 import contextlib
+import csv
 import io
+import os
 import shutil
 import subprocess
-from importlib.metadata import entry_points
+from importlib.metadata import entry_points, version
 
 import matplotlib.image
 import numpy as np
 import pytest
 
+import systems
+import systems.cli
 from systems import NOMINAL_PLANT, metrics
-from systems.cli import (
-    initial_estimates,
-    main,
-    metrics_table,
-    run_paper_scenario,
-)
+from systems.cli import csv_files, main
 from systems.figures import FIGURE_NAMES
 from systems.metrics import split_moves
+from systems.paper import (
+    PaperRuns,
+    initial_estimates,
+    metrics_table,
+    run_paper_scenario,
+    write_response_csv,
+)
+from systems.paths import choose
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+SHORT = ['--setpoints', '0.5', '--hold', '0.25']
+CSV_STEMS = ('adaptive', 'pid', 'adaptive_ideal_current',
+             'adaptive_step_detail')
+
+
+def run_main(argv):
+    """Return code, standard output and standard error of one run."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope='module')
 def cli_run(tmp_path_factory):
     """Output folder, printed text and return code of one full run."""
     out = tmp_path_factory.mktemp('figures') / 'nested'
-    printed = io.StringIO()
-    with contextlib.redirect_stdout(printed):
-        code = main(['--out', str(out)])
-    return out, printed.getvalue(), code
+    code, printed, _ = run_main(['--out', str(out)])
+    return out, printed, code
 
 
 @pytest.fixture(scope='module')
 def short():
-    """The three loops on two short moves (about 2 s to simulate)."""
+    """The three loops on two short moves."""
     return run_paper_scenario(setpoints=(1.0, -0.5), hold=2.0)
 
 
@@ -49,11 +65,12 @@ def run_parser(argv, capsys):
     return exit_info.value.code, capsys.readouterr()
 
 
-def test_cli_writes_the_eight_figures(cli_run):
+def test_cli_writes_the_eight_figures_and_the_csv_files(cli_run):
     out, printed, code = cli_run
     assert code == 0
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        f'{stem}.png' for stem in FIGURE_NAMES)
+        [f'{stem}.png' for stem in FIGURE_NAMES]
+        + [f'{stem}.csv' for stem in CSV_STEMS])
     for stem in FIGURE_NAMES:
         path = out / f'{stem}.png'
         assert path.read_bytes()[:8] == PNG_SIGNATURE
@@ -63,6 +80,21 @@ def test_cli_writes_the_eight_figures(cli_run):
         drawn = np.mean(np.any(image[..., :3] < 0.9, axis=-1))
         assert 0.01 < drawn < 0.5
         assert str(path) in printed, 'each written file is printed'
+
+
+def test_cli_csv_holds_the_responses(cli_run):
+    out, _, _ = cli_run
+    runs = run_paper_scenario()
+    for stem, resp in csv_files(runs).items():
+        with open(out / f'{stem}.csv', newline='') as file:
+            rows = list(csv.reader(file))
+        header, data = rows[0], np.array(rows[1:], dtype=float)
+        assert header == ['time', *resp.input_labels, *resp.output_labels]
+        assert data.shape == (resp.time.size, len(header))
+        np.testing.assert_array_equal(data[:, 0], resp.time)
+        np.testing.assert_allclose(
+            data[:, header.index('theta')], resp.outputs['theta'],
+            rtol=1e-9, atol=1e-12)
 
 
 def test_cli_prints_a_table_for_both_loops(cli_run):
@@ -80,22 +112,107 @@ def test_cli_prints_a_table_for_both_loops(cli_run):
     for line in moves:
         adaptive, pid = (float(cell) for cell in line.split()[-2:])
         assert adaptive >= 0 and pid >= 0
-    assert 'LSODA' in printed and 'rtol' in printed
+    assert 'rtol' in printed and 'atol' in printed
+
+
+def test_cli_prints_a_progress_line_per_simulation(cli_run):
+    _, printed, _ = cli_run
+    progress = [line for line in printed.splitlines()
+                if line.startswith('  ') and line.rstrip().endswith(' s')
+                and ' ... ' in line]
+    assert len(progress) == 4
+    assert any('PID' in line for line in progress)
+    assert any('ideal current' in line for line in progress)
+    # Each simulation names the solver and path it runs on.
+    route = choose(systems.pid_loop())
+    pid_line, = (line for line in progress if 'PID' in line)
+    assert f'[{route.method}, {route.path} path]' in pid_line
 
 
 def test_help_explains_the_options(capsys):
     code, captured = run_parser(['--help'], capsys)
     assert code == 0
-    for text in ('--out', '--estimates', 'half', 'nominal', 'PNG', 'PID'):
+    for text in ('--out', '--estimates', 'half', 'nominal', '--setpoints',
+                 '--hold', '--format', 'PDF', 'SVG', 'CSV', '--version',
+                 'PID'):
         assert text in captured.out
 
 
+def test_version(capsys):
+    code, captured = run_parser(['--version'], capsys)
+    assert code == 0
+    assert captured.out.strip() == f"interlaced {version('interlaced')}"
+
+
+@pytest.mark.parametrize('fmt, signature', [('pdf', b'%PDF'),
+                                            ('svg', b'<?xml')])
+def test_format_writes_that_kind_of_file(tmp_path, fmt, signature):
+    code, _, _ = run_main(['--out', str(tmp_path), '--format', fmt, *SHORT])
+    assert code == 0
+    for stem in FIGURE_NAMES:
+        assert (tmp_path / f'{stem}.{fmt}').read_bytes().startswith(
+            signature)
+    assert not list(tmp_path.glob('*.png'))
+
+
+def test_setpoints_and_hold_are_options(tmp_path):
+    code, printed, _ = run_main(['--out', str(tmp_path), '--setpoints',
+                                 '0.5', '-0.25', '--hold', '0.5'])
+    assert code == 0
+    assert 'set-points 0.5, -0.25 rad, 0.5 s each' in printed
+    with open(tmp_path / 'pid.csv', newline='') as file:
+        rows = list(csv.reader(file))
+    data = np.array(rows[1:], dtype=float)
+    v = data[:, rows[0].index('v')]
+    assert data[-1, 0] == pytest.approx(1.0)
+    assert v[0] == 0.5 and v[-1] == -0.25
+    moves = [line for line in printed.splitlines()
+             if line.strip().startswith('move ')]
+    assert len(moves) == 4                # two moves, two metrics each
+
+
 @pytest.mark.parametrize('argv', [['--bogus'], ['--estimates', 'double'],
-                                  ['--out']])
+                                  ['--out'], ['--format', 'jpeg'],
+                                  ['--hold', '0'], ['--hold', '0.0042'],
+                                  ['--setpoints', 'nan'], ['--setpoints']])
 def test_bad_options_are_refused(argv, capsys):
     code, captured = run_parser(argv, capsys)
     assert code == 2
     assert 'error' in captured.err
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fail the test if the command gets as far as simulating."""
+    def refuse(*args, **kwargs):
+        raise AssertionError('simulated before checking --out')
+    monkeypatch.setattr(systems.cli, 'run_paper_scenario', refuse)
+
+
+def check_refused(argv):
+    code, printed, err = run_main(argv)
+    assert code == 2
+    assert printed == ''
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('interlaced: error: --out')
+    assert 'Traceback' not in err
+    return lines[0]
+
+
+def test_a_file_as_out_is_refused_before_simulating(tmp_path,
+                                                    no_simulation):
+    path = tmp_path / 'figures.png'
+    path.write_text('not a folder')
+    assert 'is a file' in check_refused(['--out', str(path)])
+    assert 'not a directory' in check_refused(
+        ['--out', str(path / 'below')]).lower()
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc/self'),
+                    reason='needs /proc, where nothing can be created')
+def test_an_unwritable_out_is_refused_before_simulating(no_simulation):
+    # /proc refuses new folders even to root (who may write anywhere else).
+    assert 'cannot write' in check_refused(['--out', '/proc/interlaced'])
 
 
 def test_console_script_is_main():
@@ -124,19 +241,19 @@ def test_initial_estimates():
 
 
 def test_scenario_starts_the_adaptive_loops_at_the_estimates(short):
-    assert set(short) == {'adaptive', 'pid', 'adaptive_ideal'}
+    assert isinstance(short, PaperRuns)
     start = initial_estimates('half')
-    for name in ('adaptive', 'adaptive_ideal'):
-        outputs = short[name].outputs
+    for resp in (short.adaptive, short.adaptive_ideal):
         for key in ('a1', 'a2', 'b0', 'p'):
-            assert outputs[f'{key}_hat'][0] == pytest.approx(start[key])
-    assert 'u' not in short['adaptive_ideal'].output_labels
-    assert 'u' in short['pid'].output_labels
-    np.testing.assert_array_equal(short['pid'].time, short['adaptive'].time)
+            assert resp.outputs[f'{key}_hat'][0] == pytest.approx(start[key])
+    assert 'u' not in short.adaptive_ideal.output_labels
+    assert 'u' in short.pid.output_labels
+    np.testing.assert_array_equal(short.pid.time, short.adaptive.time)
+    assert short.step_detail.step_time == pytest.approx(2.0)
 
 
 def test_split_moves_cuts_at_each_step(short):
-    resp = short['adaptive']
+    resp = short.adaptive
     pieces = split_moves(resp)
     assert len(pieces) == 2
     first, second = pieces
@@ -152,7 +269,7 @@ def test_split_moves_cuts_at_each_step(short):
 
 
 def test_metrics_table_reports_systems_metrics(short):
-    pair = {'adaptive': short['adaptive'], 'PID': short['pid']}
+    pair = {'adaptive': short.adaptive, 'PID': short.pid}
     table = metrics_table(pair)
     rows = {line[:44].strip(): line[44:].split()
             for line in table.splitlines()[2:]}
@@ -176,5 +293,15 @@ def test_metrics_table_reports_systems_metrics(short):
 
 
 def test_metrics_table_without_voltage_says_so(short):
-    table = metrics_table({'ideal': short['adaptive_ideal']})
+    table = metrics_table({'ideal': short.adaptive_ideal})
     assert 'n/a' in table
+
+
+def test_response_csv_refuses_a_name_in_both_inputs_and_outputs(
+        short, tmp_path):
+    resp = short.pid
+    clash = type(resp)(resp.time, resp.outputs, None, resp.inputs,
+                       output_labels=['v', *resp.output_labels[1:]],
+                       input_labels=['v'])
+    with pytest.raises(ValueError, match="'v'"):
+        write_response_csv(clash, tmp_path / 'clash.csv')

@@ -6,6 +6,7 @@ import pytest
 
 import systems
 from systems import metrics
+from systems.metrics import lyapunov_rises
 
 
 def response(t, theta, yr, v, i=None, u=None):
@@ -87,3 +88,50 @@ def test_metrics_of_a_loop_response_have_every_key():
                       'settling_time', 'overshoot', 'peak_current',
                       'rms_current', 'peak_voltage'}
     assert all(np.isfinite(value) for value in m.values())
+
+
+def lyapunov_response(t, V):
+    return ct.TimeResponseData(t, np.atleast_2d(V), None, np.zeros((1,
+                               t.size)), output_labels=['V'],
+                               input_labels=['v'])
+
+
+def test_lyapunov_rises_finds_each_rising_stretch():
+    t = np.arange(10.0)
+    V = np.array([5.0, 4.0, 4.5, 4.75, 3.0, 3.0, 2.0, 2.2, 1.0, 0.5])
+    first, second = lyapunov_rises(lyapunov_response(t, V))
+    assert (first.start, first.end) == (1.0, 3.0)
+    assert first.amount == pytest.approx(0.75)
+    assert first.largest_step == pytest.approx(0.5)
+    assert first.largest_step_time == 2.0
+    assert (second.start, second.end, second.largest_step_time) == \
+        (6.0, 7.0, 7.0)
+    assert second.amount == pytest.approx(0.2)
+
+
+def test_lyapunov_rises_ignores_rounding_below_the_floor():
+    t = np.arange(4.0)
+    V = np.array([1.0, 1.0 + 1e-12, 0.5, 0.5])
+    assert lyapunov_rises(lyapunov_response(t, V)) == []
+    assert len(lyapunov_rises(lyapunov_response(t, V),
+                                              floor=0.0)) == 1
+    assert lyapunov_rises(
+        lyapunov_response(t, -np.arange(4.0))) == []
+
+
+def test_settling_and_overshoot_are_step_infos_on_the_move():
+    """The same numbers as control.step_info on theta - v0, from the move."""
+    zeta, wn = 0.4, 3.0
+    t = np.linspace(0, 12, 12001)
+    move = -1.5 * ct.step_response(ct.tf([wn**2], [1, 2 * zeta * wn,
+                                                   wn**2]), t).outputs
+    theta = np.where(t < 2, 0.5, 0.5 + np.interp(t - 2, t, move))
+    v = np.where(t < 2, 0.5, -1.0)
+    m = metrics(response(t, theta, theta, v))
+    start = t[t < 2][-1]
+    after = t >= start
+    info = ct.step_info(theta[after] - 0.5, t[after] - start, yfinal=-1.5)
+    assert m['settling_time'] == pytest.approx(info['SettlingTime'])
+    assert m['overshoot'] == pytest.approx(info['Overshoot'])
+    assert m['overshoot'] == pytest.approx(
+        100 * np.exp(-np.pi * zeta / np.sqrt(1 - zeta**2)), rel=1e-3)

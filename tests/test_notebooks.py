@@ -1,12 +1,100 @@
-"""Every teaching notebook runs top to bottom, headless, without error."""
+"""The teaching notebooks: they run, and every toolbox name they cite exists.
 
+Each notebook runs top to bottom, headless, without error; its text
+(markdown and code, comments included) names only toolbox functions,
+blocks and signals that exist, and says nothing of how long a run takes
+(timings are printed where measured, not written into prose).
+"""
+
+import ast
+import importlib
+import re
 from pathlib import Path
 
+import control as ct
+import matplotlib.lines
 import nbformat
+import numpy as np
 import pytest
 from nbclient import NotebookClient
 
+import blocks
+import systems
+
 NOTEBOOKS = sorted((Path(__file__).parents[1] / 'notebooks').glob('*.ipynb'))
+
+#: Module prefixes as the notebooks write them, and the module meant.
+PREFIXES = {'systems': 'systems', 'blocks': 'blocks',
+            'figures': 'systems.figures', 'widgets': 'systems.widgets',
+            'paper': 'systems.paper'}
+DOTTED = re.compile(r'(?<![\w.])(' + '|'.join(PREFIXES)
+                    + r')((?:\.[A-Za-z_]\w*)+)')
+#: A backquoted identifier in markdown that reads like a function, block,
+#: signal or parameter name (an underscore, or a call).
+QUOTED = re.compile(r'`([A-Za-z_]\w*)(\(|`)')
+#: Words that state how long something takes.
+TIMING = re.compile(
+    r'\b(takes?|took|taking|needs?)\s+(about|several|a\s+few|tens\s+of|'
+    r'minutes|seconds|one|two|five|ten|\d)|\b(under|within)\s+(a|one|two)'
+    r'\s+minutes?\b|\bseconds?\s+to\s+simulate\b|\bslow\s+run\b|'
+    r'\bruns?\s+(are|is)\s+slow\b|\bquick\b', re.IGNORECASE)
+
+
+def sources(path, kind=None):
+    notebook = nbformat.read(path, as_version=4)
+    return [cell.source for cell in notebook.cells
+            if kind is None or cell.cell_type == kind]
+
+
+def resolve(prefix, attributes):
+    """The object `prefix.attributes` names, importing submodules."""
+    name = PREFIXES[prefix]
+    value = importlib.import_module(name)
+    for attribute in attributes.split('.')[1:]:
+        if not hasattr(value, attribute):
+            name = f'{name}.{attribute}'
+            value = importlib.import_module(name)   # ModuleNotFoundError
+            continue
+        value = getattr(value, attribute)
+        name = f'{name}.{attribute}'
+    return value
+
+
+def toolbox_names():
+    """Names a notebook may backquote: the toolbox's and its loops'."""
+    names = set()
+    for module in ('systems', 'blocks', 'systems.figures', 'systems.diagram',
+                   'systems.widgets', 'systems.paper', 'systems.linear',
+                   'systems.comparisons', 'systems.disturbances'):
+        names |= set(dir(importlib.import_module(module)))
+    sensor = blocks.angle_sensor(noise_std=1e-3, bandwidth=20.0,
+                                 duration=1.0, seed=0)
+    for loop in (systems.adaptive_loop(sensor=sensor), systems.pid_loop(),
+                 systems.adaptive_loop(ideal_current=True),
+                 systems.feedforward_pid_loop()):
+        names |= set(loop.input_labels) | set(loop.output_labels)
+        names |= set(loop.state_labels) | blocks.parameter_names(loop)
+        for block in loop.syslist:
+            names |= {block.name, *block.input_labels, *block.output_labels,
+                      *block.state_labels}
+    # python-control, numpy and matplotlib methods the text speaks of.
+    names |= set(dir(ct)) | set(dir(ct.NonlinearIOSystem)) | set(dir(np))
+    return names | set(dir(matplotlib.lines.Line2D))
+
+
+def defined_in(path):
+    """Names the notebook's own code defines (variables, functions)."""
+    names = set()
+    for source in sources(path, 'code'):
+        code = '\n'.join(line for line in source.splitlines()
+                         if not line.lstrip().startswith(('%', '!')))
+        for node in ast.walk(ast.parse(code)):
+            if isinstance(node, ast.Name):
+                names.add(node.id)
+            elif isinstance(node, ast.FunctionDef | ast.arg):
+                names.add(getattr(node, 'name', None)
+                          or getattr(node, 'arg', None))
+    return names
 
 
 @pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
@@ -20,11 +108,55 @@ def test_notebook_is_stored_without_outputs(path):
 
 
 @pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+def test_every_dotted_toolbox_name_exists(path):
+    missing = []
+    for source in sources(path):
+        for match in DOTTED.finditer(source):
+            try:
+                resolve(match.group(1), match.group(0))
+            except (AttributeError, ModuleNotFoundError):
+                missing.append(match.group(0))
+    assert not missing, f"{path.name} names what does not exist: {missing}"
+
+
+@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+def test_every_quoted_name_exists(path):
+    known = toolbox_names() | defined_in(path)
+    missing = sorted({match.group(1) for source in sources(path, 'markdown')
+                      for match in QUOTED.finditer(source)
+                      if ('_' in match.group(1) or match.group(2) == '(')
+                      and match.group(1) not in known})
+    assert not missing, (f"{path.name} quotes names that are neither the "
+                         f"toolbox's nor its own: {missing}")
+
+
+@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+def test_no_timing_words_in_prose(path):
+    found = [match.group(0) for source in sources(path, 'markdown')
+             for match in TIMING.finditer(source)]
+    assert not found, f"{path.name} says how long things take: {found}"
+
+
+def test_the_name_check_catches_a_missing_name(tmp_path):
+    notebook = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_markdown_cell(
+            'Draw `systems.pid_loop()` with `draw_loop` or '
+            '`systems.diagram.draw_loop`; it takes about 10 s.')])
+    path = tmp_path / 'bad.ipynb'
+    nbformat.write(notebook, path)
+    with pytest.raises(AssertionError, match='draw_loop'):
+        test_every_dotted_toolbox_name_exists(path)
+    with pytest.raises(AssertionError, match=r"\['draw_loop'\]"):
+        test_every_quoted_name_exists(path)
+    with pytest.raises(AssertionError, match='takes about'):
+        test_no_timing_words_in_prose(path)
+
+
+@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_executes(path):
     notebook = nbformat.read(path, as_version=4)
     # A cell error raises CellExecutionError, naming the cell and the
-    # traceback; 300 s per cell is a hang guard, not the budget (each
-    # notebook is meant to run in well under two minutes).
+    # traceback; 300 s per cell is a hang guard, not a budget.
     NotebookClient(notebook, timeout=300, kernel_name='python3',
                    resources={'metadata': {'path': str(path.parent)}}
                    ).execute()

@@ -1,0 +1,123 @@
+"""The notebooks' sliders: each callback redraws what its lesson shows."""
+
+import sys
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from systems import widgets
+
+
+@pytest.fixture(scope='module', autouse=True)
+def headless():
+    plt.switch_backend('Agg')
+
+
+def ydata(explorer):
+    """Every line's data, to compare before and after an update."""
+    return [np.array(line.get_ydata(), dtype=float).copy()
+            for ax in explorer.figure.axes for line in ax.get_lines()]
+
+
+def titles(explorer):
+    return ' '.join(ax.get_title() for ax in explorer.figure.axes)
+
+
+def redraw(explorer, value):
+    before, png = ydata(explorer), explorer.png
+    explorer.update(value)
+    after = ydata(explorer)
+    # What a student sees: the rendered figure, new for the new value.
+    assert explorer.png.startswith(b'\x89PNG\r\n\x1a\n')
+    assert explorer.png != png
+    print(f"{explorer.slider.description} = {value:g}: redrawn in "
+          f"{explorer.redraw_time:.3f} s")
+    changed = [b.shape != a.shape or not np.array_equal(b, a)
+               for b, a in zip(before, after, strict=True)]
+    return any(changed)
+
+
+# explorer, values to try, text of the title for the last value
+CASES = {
+    'reference_speed_explorer': ((8.0, 2.0), '2 rad/s'),
+    'payload_explorer': ((0.0, 3.0), 'payload x3'),
+    'current_loop_explorer': ((5.0, 2.0), 'kp = 2 V/A'),
+    'drive_limit_explorer': ((40.0, 30.0), 'u_max = 30 V'),
+    'sensor_noise_explorer': ((0.0, 0.006), 'noise_std = 0.006 rad'),
+}
+
+
+@pytest.fixture(scope='module', params=sorted(CASES))
+def case(request):
+    explorer = getattr(widgets, request.param)()
+    yield request.param, explorer
+    plt.close(explorer.figure)
+
+
+def test_each_value_redraws_the_lines_and_says_the_value(case):
+    name, explorer = case
+    spec = explorer.slider
+    assert spec.min <= spec.value <= spec.max and spec.step > 0
+    assert explorer.value == spec.value, 'drawn at the first value'
+    values, title = CASES[name]
+    for value in values:
+        assert spec.min <= value <= spec.max
+        assert redraw(explorer, value), f'{name}: nothing changed'
+        assert explorer.value == value and np.isfinite(explorer.redraw_time)
+    assert title in titles(explorer)
+    for ax in explorer.figure.axes:
+        assert ax.get_ylabel()
+
+
+def test_reference_speed_raises_the_current_peak():
+    explorer = widgets.reference_speed_explorer()
+    peaks = []
+    for w in (2.0, 4.0, 8.0):
+        explorer.update(w)
+        current = explorer.figure.axes[1]
+        peaks.append(np.max(np.abs(current.get_lines()[0].get_ydata())))
+    assert peaks == sorted(peaks) and peaks[-1] > 2 * peaks[0]
+    plt.close(explorer.figure)
+
+
+def test_slow_current_loop_lets_v2_rise():
+    explorer = widgets.current_loop_explorer()
+    largest = {}
+    for kp in (25.0, 2.0):
+        explorer.update(kp)
+        V = explorer.figure.axes[0].get_lines()[0].get_ydata()
+        largest[kp] = np.max(V)
+    # From the true estimates V2(0) = 0: the nominal loop keeps it below
+    # 1e-4, the 12.5 ms loop lets it grow to order 1 (notebook 03).
+    assert largest[25.0] < 1e-4 < 1e-2 < largest[2.0]
+    plt.close(explorer.figure)
+
+
+def test_drive_limit_is_drawn_and_holds():
+    explorer = widgets.drive_limit_explorer()
+    explorer.update(30.0)
+    voltage = explorer.figure.axes[1]
+    limits = [line for line in voltage.get_lines()
+              if np.allclose(np.abs(line.get_ydata()), 30.0)]
+    assert len(limits) == 2
+    for line in voltage.get_lines()[:2]:
+        assert np.max(np.abs(line.get_ydata())) <= 30.0 + 1e-9
+    plt.close(explorer.figure)
+
+
+def test_interact_gives_a_slider_or_the_figure(monkeypatch):
+    explorer = widgets.payload_explorer()
+    box = widgets.interact(explorer)
+    ipywidgets = pytest.importorskip('ipywidgets')
+    assert isinstance(box, ipywidgets.VBox)
+    slider, out = box.children
+    assert (slider.min, slider.max, slider.value) == (0.0, 3.0, 1.0)
+    slider.value = 2.0                     # what a student's drag does
+    assert explorer.value == 2.0
+    assert 'payload x2' in titles(explorer)
+    # Without ipywidgets: the figure alone, at the slider's first value.
+    monkeypatch.setitem(sys.modules, 'ipywidgets', None)
+    assert widgets.interact(widgets.payload_explorer()).__class__.__name__ \
+        == 'Figure'
+    plt.close('all')
