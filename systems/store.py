@@ -108,21 +108,29 @@ def _dumps(value):
     return json.dumps(value, allow_nan=True, separators=(',', ':'))
 
 
+def _json_line(line):
+    """Whether a file's first line is a JSON object (a JSON-lines file)."""
+    try:
+        return isinstance(json.loads(line.decode('utf-8')), dict)
+    except (UnicodeDecodeError, ValueError):
+        return False
+
+
 def _kind(path):
     """'new', 'sqlite', or a StoreError for a file that is no store."""
     try:
         with open(path, 'rb') as file:
-            head = file.read(len(_SQLITE_HEADER))
+            first_line = file.readline(1 << 20)
     except FileNotFoundError:
         return 'new'
     except OSError as error:             # a directory, say
         raise StoreError(f"store '{path}' cannot be opened ({error})") \
             from error
-    if head == _SQLITE_HEADER:
+    if first_line.startswith(_SQLITE_HEADER):
         return 'sqlite'
-    if not head:
+    if not first_line:
         return 'new'                 # an empty file: SQLite makes it one
-    if head.lstrip()[:1] in (b'{', b'['):
+    if _json_line(first_line):
         raise StoreError(
             f"'{path}' is a JSON-lines record file of the toolbox's former "
             "sweep, not a store: its records lack what determines them "

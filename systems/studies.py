@@ -11,6 +11,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from .comparisons import feedforward_pid_loop
 from .loops import adaptive_loop, pid_loop
 from .metrics import metrics, move_metrics
 from .scenarios import setpoint_steps
@@ -70,11 +71,15 @@ def study_measure(resp):
 
 
 def run_study(executor=None, progress=False, store=None):
-    """Both loops on every variant of `study_grid` (nominal-model estimates).
+    """Four loops on every variant of `study_grid` (nominal-model estimates).
 
     The adaptive loop starts from the nominal model's estimates (the
     default of `simulate`): the plant is not what the model said.  The
-    PID keeps its nominal tuning.
+    PID keeps its nominal tuning.  Two loops separate the causes of the
+    difference, each one block swapped: ``'frozen'``, the same law with
+    its estimates frozen at the nominal model's (what adaptation buys),
+    and ``'pid_ff'``, the PID with the nominal model's feed-forward
+    current along the reference (what feed-forward buys).
 
     Parameters
     ----------
@@ -93,7 +98,9 @@ def run_study(executor=None, progress=False, store=None):
         `sweep` records (adaptive first), metrics from `study_measure`.
     """
     timepts, v = setpoint_steps(REPEATED_MOVES, REPEATED_HOLD)
-    loops = {'adaptive': adaptive_loop(monitor=False), 'pid': pid_loop()}
+    loops = {'adaptive': adaptive_loop(monitor=False), 'pid': pid_loop(),
+             'frozen': adaptive_loop(adapt=False, monitor=False),
+             'pid_ff': feedforward_pid_loop()}
     return sweep(loops, study_grid(), timepts, v, executor=executor,
                  progress=progress, measure=study_measure, store=store,
                  study=None if store is None else STUDY_NAME,
@@ -101,24 +108,28 @@ def run_study(executor=None, progress=False, store=None):
 
 
 def study_table(records):
-    """A Markdown table: every variant, both loops, side by side."""
+    """A Markdown table: every variant, the four loops side by side."""
     by_loop = {}
     for record in records:
         by_loop.setdefault(record['loop'], []).append(record)
-    adaptive, pid = by_loop['adaptive'], by_loop['pid']
     lines = [
-        '| variant | IAE adaptive | IAE PID | max error adaptive [rad] '
+        '| variant | IAE adaptive | IAE frozen estimates | IAE PID '
+        '| IAE PID + feed-forward | max error adaptive [rad] '
         '| max error PID [rad] | 2nd/1st pass IAE adaptive '
         '| peak current adaptive [A] | peak current PID [A] |',
-        '|---|---|---|---|---|---|---|---|']
-    for a, p in zip(adaptive, pid, strict=True):
-        if not (a['ok'] and p['ok']):
-            lines.append(f"| {a['label']} | {a['error'] or ''} "
-                         f"| {p['error'] or ''} | | | | | |")
+        '|---|---|---|---|---|---|---|---|---|---|']
+    for a, f, p, ff in zip(*(by_loop[name] for name in (
+            'adaptive', 'frozen', 'pid', 'pid_ff')), strict=True):
+        failed = [r for r in (a, f, p, ff) if not r['ok']]
+        if failed:
+            lines.append(f"| {a['label']} | " + ' | '.join(
+                f"{r['loop']}: {r['error']}" for r in failed)
+                + ' |' * (10 - len(failed)))
             continue
         ma, mp = a['metrics'], p['metrics']
         lines.append(
-            f"| {a['label']} | {ma['iae']:.3f} | {mp['iae']:.3f} "
+            f"| {a['label']} | {ma['iae']:.3f} | {f['metrics']['iae']:.3f} "
+            f"| {mp['iae']:.3f} | {ff['metrics']['iae']:.3f} "
             f"| {ma['max_abs_error']:.3f} | {mp['max_abs_error']:.3f} "
             f"| {pass_ratio(ma):.2f} | {ma['peak_current']:.1f} "
             f"| {mp['peak_current']:.1f} |")

@@ -10,6 +10,8 @@ import blocks
 import systems
 from systems import DivergenceError, UnknownNameError, fast, simulate_batch
 
+from .conftest import scaled_difference
+
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.0)
 ESTIMATES = {key: systems.NOMINAL_PLANT[key] / 2 for key in ('a1', 'a2',
                                                              'b0')}
@@ -25,18 +27,27 @@ def assert_metrics_close(got, expected):
         assert got[key] == pytest.approx(value, rel=1e-5, abs=1e-7), key
 
 
-@pytest.fixture(scope='module')
-def adaptive_batch():
+#: The two paths of a batch: compiled (variants run apart, CVODE) and
+#: the numpy fast path (variants integrated together, LSODA).
+METHODS = pytest.mark.parametrize('method', [None, 'LSODA'],
+                                  ids=['compiled', 'numpy batch'])
+
+
+@pytest.fixture(scope='module', params=[None, 'LSODA'],
+                ids=['compiled', 'numpy batch'])
+def adaptive_batch(request):
     loop = systems.adaptive_loop()
-    return loop, simulate_batch(loop, TIMEPTS, V, VARIANTS,
-                                estimates=ESTIMATES, batch_size=len(VARIANTS))
+    return loop, request.param, simulate_batch(
+        loop, TIMEPTS, V, VARIANTS, estimates=ESTIMATES,
+        batch_size=len(VARIANTS), solve_ivp_method=request.param)
 
 
 def test_each_response_is_the_one_simulate_gives(adaptive_batch):
-    loop, batch = adaptive_batch
+    loop, method, batch = adaptive_batch
     for variant, resp in zip(VARIANTS, batch, strict=True):
         alone = systems.simulate(loop, TIMEPTS, V, params=dict(variant),
-                                 estimates=ESTIMATES)
+                                 estimates=ESTIMATES,
+                                 solve_ivp_method=method)
         assert resp.output_labels == alone.output_labels
         assert resp.params == dict(variant)
         np.testing.assert_allclose(resp.outputs['theta'],
@@ -44,22 +55,27 @@ def test_each_response_is_the_one_simulate_gives(adaptive_batch):
         assert_metrics_close(systems.metrics(resp), systems.metrics(alone))
 
 
-def test_a_diverging_variant_gets_its_own_error_and_the_others_finish():
+@METHODS
+def test_a_diverging_variant_gets_its_own_error_and_the_others_finish(
+        method):
     loop = systems.adaptive_loop(monitor=False)
     variants = [{}, {'sign_b0': -1.0}, {'kp': 30.0}]
     results = simulate_batch(loop, TIMEPTS, V, variants, batch_size=3,
-                             return_exceptions=True)
+                             return_exceptions=True, solve_ivp_method=method)
     assert isinstance(results[1], DivergenceError)
     with pytest.raises(DivergenceError) as alone:
-        systems.simulate(loop, TIMEPTS, V, params=variants[1])
+        systems.simulate(loop, TIMEPTS, V, params=variants[1],
+                         solve_ivp_method=method)
     assert str(results[1]) == str(alone.value)
     for k in (0, 2):
         assert_metrics_close(
             systems.metrics(results[k]),
             systems.metrics(systems.simulate(loop, TIMEPTS, V,
-                                             params=variants[k])))
+                                             params=variants[k],
+                                             solve_ivp_method=method)))
     with pytest.raises(DivergenceError, match='diverged'):
-        simulate_batch(loop, TIMEPTS, V, variants, batch_size=3)
+        simulate_batch(loop, TIMEPTS, V, variants, batch_size=3,
+                       solve_ivp_method=method)
 
 
 def test_bad_variants_are_refused_before_any_run_with_their_index():
@@ -118,12 +134,6 @@ def test_sweep_refuses_a_batch_size_that_is_not_a_positive_integer(
 
 TIGHT = {'solve_ivp_method': 'LSODA',
          'solve_ivp_kwargs': {'rtol': 1e-10, 'atol': 1e-12}}
-
-
-def scaled_difference(a, b):
-    """Largest |a - b| over rows, each scaled by max(1, max |a|)."""
-    scale = np.maximum(1.0, np.max(np.abs(a), axis=1, keepdims=True))
-    return float(np.max(np.abs(a - b) / scale))
 
 
 def gamma(g, form):

@@ -146,6 +146,7 @@ def _figure_under(slider):
     return images[0].get_attribute('src') if images else None
 
 
+@pytest.mark.slow
 def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
                                                           browser):
     from selenium.webdriver.common.keys import Keys

@@ -15,6 +15,8 @@ import blocks
 import systems
 from systems import compiled
 
+from .conftest import scaled_difference
+
 pytestmark = pytest.mark.skipif(
     compiled.unavailable() is not None,
     reason=f"compiled path unavailable: {compiled.unavailable()}")
@@ -23,12 +25,6 @@ TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.0)
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 BUDGET = 1e7
 HALF = {key: systems.NOMINAL_PLANT[key] / 2 for key in ('a1', 'a2', 'b0')}
-
-
-def scaled_difference(a, b):
-    """Largest |a - b| over rows, each scaled by max(1, max |a|)."""
-    scale = np.maximum(1.0, np.max(np.abs(a), axis=1, keepdims=True))
-    return float(np.max(np.abs(a - b) / scale))
 
 
 def x0_of(loop):

@@ -19,6 +19,8 @@ from systems import fast
 from systems.errors import AlgebraicLoopError, SimulationError
 from systems.fast import NotCompilableError, compile_loop
 
+from .conftest import scaled_difference
+
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=0.5)
 OPTIONS = {'solve_ivp_method': 'LSODA',
            'solve_ivp_kwargs': {'rtol': 1e-8, 'atol': 1e-10}}
@@ -35,13 +37,6 @@ def initial_state(loop):
         if label in loop.state_labels:
             x0[loop.state_labels.index(label)] = estimates[key]
     return x0
-
-
-def scaled_difference(a, b):
-    """Largest |a - b| over rows, each scaled by max(1, max |a|)."""
-    a, b = np.atleast_2d(a), np.atleast_2d(b)
-    scale = np.maximum(1.0, np.max(np.abs(a), axis=1, keepdims=True))
-    return float(np.max(np.abs(a - b) / scale))
 
 
 def assert_same_response(fast_resp, ct_resp, tol):

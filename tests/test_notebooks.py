@@ -152,6 +152,7 @@ def test_the_name_check_catches_a_missing_name(tmp_path):
         test_no_timing_words_in_prose(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_executes(path):
     notebook = nbformat.read(path, as_version=4)

@@ -34,7 +34,7 @@ def study_records(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def study(study_records):
-    by_loop = {'adaptive': {}, 'pid': {}}
+    by_loop = {'adaptive': {}, 'pid': {}, 'frozen': {}, 'pid_ff': {}}
     for record in study_records[1]:
         by_loop[record['loop']][record['label']] = record['metrics']
     return by_loop
@@ -173,3 +173,29 @@ def test_known_weakness_light_arm_with_a_finite_current_loop():
           f"{ideal_m['max_abs_error']:.3f} rad")
     assert full_m['max_abs_error'] > 0.2 and full_m['peak_current'] > 10
     assert ideal_m['max_abs_error'] < 0.05
+
+
+# -- the causes apart: adaptation and feed-forward, one block swapped ---------
+
+HEAVY = ('payload x2', 'payload x3', 'payload x3, friction x5')
+
+
+def test_adaptation_is_what_copes_with_a_heavier_arm(study):
+    """Frozen at the nominal model, the same law tracks far worse.
+
+    Measured (IAE, rad s): payload x3: adaptive 0.60, frozen 3.7.  On the
+    nominal plant the two are the same law on the right model.
+    """
+    for label in HEAVY:
+        assert study['frozen'][label]['iae'] > \
+            2 * study['adaptive'][label]['iae'], label
+    assert study['frozen']['nominal']['iae'] == pytest.approx(
+        study['adaptive']['nominal']['iae'], rel=0.05)
+
+
+def test_feed_forward_is_what_wins_on_the_nominal_plant(study):
+    """The PID with the nominal model's feed-forward tracks the nominal
+    plant as well as the adaptive loop; the plain PID does not."""
+    nominal = {loop: study[loop]['nominal']['iae'] for loop in study}
+    assert nominal['pid_ff'] < 0.05 * nominal['pid']
+    assert nominal['pid_ff'] < 2 * nominal['adaptive']

@@ -130,6 +130,7 @@ def test_stuck_runs_stop_at_the_first_step_the_pace_is_judged(
 
 # -- long legitimate runs complete --------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize('ideal_current', [True, False])
 @pytest.mark.parametrize('method', [None, 'LSODA'],
                          ids=['compiled CVODE', 'numpy LSODA'])

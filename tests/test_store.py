@@ -470,7 +470,8 @@ def test_files_that_are_no_store_are_refused_before_any_run(tmp_path):
     jsonl = tmp_path / 'records.jsonl'
     jsonl.write_text(json.dumps({'loop': 'pid', 'index': 0}) + '\n{}\n42\n')
     garbage = tmp_path / 'garbage.db'
-    garbage.write_bytes(os.urandom(4096))
+    # Seeded: the same bytes in every run (no JSON line, no SQLite header).
+    garbage.write_bytes(b'{\x00' + np.random.default_rng(0).bytes(4094))
     other = tmp_path / 'other.db'
     with sqlite3.connect(other) as db:
         db.execute('CREATE TABLE t (x)')

@@ -23,6 +23,8 @@ import systems
 from systems import fast
 from systems.errors import FeedthroughError
 
+from .conftest import scaled_difference
+
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 TIMEPTS = np.linspace(0, 2, 41)
 
@@ -35,13 +37,6 @@ class Case(NamedTuple):
     inputs: object
     initial_state: object
     params: dict = None
-
-
-def scaled_difference(a, b):
-    """Largest |a - b| over rows, each scaled by max(1, max |a|)."""
-    a, b = np.atleast_2d(a), np.atleast_2d(b)
-    scale = np.maximum(1.0, np.max(np.abs(a), axis=1, keepdims=True))
-    return float(np.max(np.abs(a - b) / scale))
 
 
 # -- a first-order plant and controllers of every kind --------------------

@@ -174,10 +174,7 @@ def evaluate(t, x, p, u, dx, y, want_dx, want_y):
 
 @njit(cache={cache})
 def rhs_into(t, x, dx, buffer):
-    nT = np.int64(buffer[2])
-    p = buffer[runtime.HEADER:runtime.HEADER + NP]
-    T = buffer[runtime.HEADER + NP:runtime.HEADER + NP + nT]
-    U = buffer[runtime.HEADER + NP + nT:]
+    p, T, U = runtime.parts(buffer, NP)
     u = np.empty(max(NU, 1))
     runtime.interpolate(T, U, NU, t, u)
     evaluate(t, x, p, u, dx, dx, True, False)
@@ -227,10 +224,7 @@ def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
 @njit(cache={cache})
 def outputs(times, X, buffer, Y):
     """The loop's outputs Y (noutputs, m) at the times, states X (m, n)."""
-    nT = np.int64(buffer[2])
-    p = buffer[runtime.HEADER:runtime.HEADER + NP]
-    T = buffer[runtime.HEADER + NP:runtime.HEADER + NP + nT]
-    U = buffer[runtime.HEADER + NP + nT:]
+    p, T, U = runtime.parts(buffer, NP)
     u = np.empty(max(NU, 1))
     dx = np.empty(N)
     y = np.empty(Y.shape[0])

@@ -29,6 +29,7 @@ from systems.guard import stall_code
 from . import sundials as cv
 
 __all__ = ['HEADER', 'integrate', 'interpolate', 'array_of', 'pack_buffer',
+           'parts',
            'STATUS', 'INFO']
 
 #: Entries before the parameters in the run's buffer.
@@ -66,6 +67,15 @@ def array_of(buffer_pointer, which, handle, size):
     """The data of an N_Vector (`which` 0) or dense SUNMatrix (1)."""
     addresses = carray(buffer_pointer, 2, np.int64)
     return carray(_call_pointer(addresses[which], handle), size)
+
+
+@njit(cache=True)
+def parts(buffer, nparams):
+    """The parameters, time grid and inputs of a run's buffer (views)."""
+    nT = np.int64(buffer[2])
+    start = HEADER + nparams
+    return (buffer[HEADER:start], buffer[start:start + nT],
+            buffer[start + nT:])
 
 
 @njit(cache=True)
