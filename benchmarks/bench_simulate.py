@@ -156,17 +156,21 @@ def variant_sweeps(repeat, count, pool, fused):
         return systems.sweep({'adaptive': loop}, variants, timepts, v,
                              estimates=estimates, progress=False, **kwargs)
 
-    separate = [systems.metrics(systems.simulate(
-        loop, timepts, v, estimates=estimates, params=dict(variant)))
-        for variant in variants]
-    sweeps = {'compiled, this process': lambda: sweep(),
-              f'compiled, {pool._max_workers} warm workers':
-                  lambda: sweep(executor=pool),
-              'numpy fast path (LSODA batches)':
-                  lambda: sweep(solve_ivp_method=SOLVER)}
+    def separate(method):
+        return [systems.metrics(systems.simulate(
+            loop, timepts, v, estimates=estimates, params=dict(variant),
+            solve_ivp_method=method)) for variant in variants]
+
+    # Each sweep's metrics against separate runs on its own path.
+    apart = {None: separate(None), SOLVER: separate(SOLVER)}
+    sweeps = {'compiled, this process': (None, lambda: sweep()),
+              f'compiled, {pool._max_workers} warm workers': (
+                  None, lambda: sweep(executor=pool)),
+              'numpy fast path (LSODA batches)': (
+                  SOLVER, lambda: sweep(solve_ivp_method=SOLVER))}
     times, results = dict.fromkeys(sweeps, np.inf), {}
     for k in range(repeat):
-        for name, run in sweeps.items():
+        for name, (_, run) in sweeps.items():
             if name.startswith('numpy') and k >= 1:
                 continue
             seconds, results[name] = best_of(1, run)
@@ -174,8 +178,12 @@ def variant_sweeps(repeat, count, pool, fused):
     print(f"\n{f'{count} variants, systems.sweep':46s}{'time [s]':>11s}"
           f"{'/ fused':>9s}{'metrics':>11s}")
     for name, seconds in times.items():
+        method = sweeps[name][0]
         print(f"{name:46s}{seconds:11.3f}{seconds / fused:9.2f}"
-              f"{metric_disagreement(results[name], separate):11.1e}")
+              f"{metric_disagreement(results[name], apart[method]):11.1e}")
+    print("  (metrics: largest relative difference from separate runs on "
+          "the same path; with the pool, runs that would not fill two "
+          "tasks of systems.dispatch.LEAST_RUNS run in this process)")
     return {'64 variants / fused run': min(
         t for name, t in times.items() if name.startswith('compiled'))
         / fused}

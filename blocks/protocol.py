@@ -194,14 +194,27 @@ class Kernel:
         return tuple(names)
 
     def pack(self, values):
-        """Parameter values (in `params` order) as the kernel's scalars."""
+        """Parameter values (in `params` order) as the kernel's scalars.
+
+        Raises
+        ------
+        TypeError
+            For a value that is not one real number (or what its
+            expansion takes), naming the parameter.
+        """
         packed = []
         for name, value in zip(self.params, values, strict=True):
             expansion = self.expansions.get(name)
-            if expansion is None:
-                packed.append(float(value))
-            else:
-                packed += expansion.expand(value)
+            try:
+                if expansion is None:
+                    packed.append(float(value))
+                else:
+                    packed += expansion.expand(value)
+            except (TypeError, ValueError) as error:
+                raise TypeError(
+                    f"kernel parameter {name!r} must be "
+                    f"{'a real number' if expansion is None else 'numeric'}"
+                    f", got {value!r:.60} ({error})") from None
         return tuple(packed)
 
     @property

@@ -333,15 +333,24 @@ def toolbox_source_hash():
 @functools.cache
 def toolbox_version():
     """The installed toolbox's version (metadata only: never in a key)."""
+    return _installed('interlaced')
+
+
+def _installed(name):
     try:
-        return importlib.metadata.version('interlaced')
+        return importlib.metadata.version(name)
     except importlib.metadata.PackageNotFoundError:
         return None
 
 
 def _environment():
+    """What besides the toolbox's source computes a record: the versions
+    of Python and of the packages the paths run on (numba compiles the
+    compiled path, scikit-sundae ships its CVODE)."""
     return {'python': list(sys.version_info[:2]), 'control': ct.__version__,
             'numpy': np.__version__, 'scipy': scipy.__version__,
+            'numba': _installed('numba'),
+            'scikit-sundae': _installed('scikit-sundae'),
             'toolbox': toolbox_source_hash()}
 
 

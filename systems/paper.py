@@ -176,7 +176,9 @@ def _timed(progress, label, run, loop=None):
     progress(f"  {label} ...")
     tic = time.perf_counter()
     result = run()
-    progress(f" {time.perf_counter() - tic:.1f} s\n")
+    seconds = time.perf_counter() - tic
+    progress(f" {seconds:.1f} s\n" if seconds >= 1 else
+             f" {1e3 * seconds:.0f} ms\n")
     return result
 
 

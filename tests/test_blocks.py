@@ -257,3 +257,14 @@ def test_frozen_law_keeps_its_estimates_and_drops_their_derivatives():
     with pytest.raises(ValueError, match="'adapt'"):
         blocks.adaptive_law(5.0, 5.0, 20.0, 100.0, 1.0, 2.0, 3.0,
                             adapt=0.5)
+
+
+def test_a_kernel_parameter_that_is_not_a_number_is_named():
+    def output(t, u, K):
+        return (K * u,)
+
+    kernel = blocks.Kernel(params=('K',), output=output)
+    with pytest.raises(TypeError, match="kernel parameter 'K'"):
+        kernel.pack(['fast'])
+    with pytest.raises(TypeError, match="kernel parameter 'K'"):
+        kernel.pack([[1.0, 2.0]])

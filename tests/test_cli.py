@@ -118,8 +118,8 @@ def test_cli_prints_a_table_for_both_loops(cli_run):
 def test_cli_prints_a_progress_line_per_simulation(cli_run):
     _, printed, _ = cli_run
     progress = [line for line in printed.splitlines()
-                if line.startswith('  ') and line.rstrip().endswith(' s')
-                and ' ... ' in line]
+                if line.startswith('  ') and line.rstrip().endswith(
+                    (' s', ' ms')) and ' ... ' in line]
     assert len(progress) == 4
     assert any('PID' in line for line in progress)
     assert any('ideal current' in line for line in progress)
