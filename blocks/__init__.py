@@ -22,6 +22,7 @@ from .arm import arm
 from .current_controller import pi_current_controller
 from .feedforward_pid import feedforward_pid_controller
 from .ideal_current import ideal_current_source
+from .kernel import GAIN_3X3, Expansion, Kernel, jitable, saturate
 from .kfilters import kfilters
 from .monitor import lyapunov_monitor
 from .motor import motor
@@ -33,16 +34,7 @@ from .naming import (
     prefixed,
 )
 from .pid import pid_position_controller
-from .protocol import (
-    GAIN_3X3,
-    Block,
-    Declaration,
-    Expansion,
-    Kernel,
-    declaration,
-    jitable,
-    saturate,
-)
+from .protocol import Block, Declaration, declaration
 from .reference_model import reference_model
 
 __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',

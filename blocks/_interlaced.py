@@ -7,7 +7,7 @@ states ``xi0 = [xi01, xi02]``, ``xi1``, ``xi2``, ``v0``; estimates
 
 import numpy as np
 
-from .protocol import jitable
+from .kernel import jitable
 
 __all__ = ['FILTER_SIGNALS', 'REFERENCE_SIGNALS', 'ESTIMATE_SIGNALS',
            'observer_p0', 'observer_p0_diagonal', 'observer_correction_gain',

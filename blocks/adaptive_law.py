@@ -16,7 +16,8 @@ from .checks import (
     check_positive,
     check_sign,
 )
-from .protocol import GAIN_3X3, Block, Kernel
+from .kernel import GAIN_3X3, Kernel
+from .protocol import Block
 
 __all__ = ['adaptive_law', 'LAW_RULES', 'LAW_KERNEL']
 

@@ -3,7 +3,8 @@
 import numpy as np
 
 from .checks import check_b0, check_nonnegative
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['arm', 'ARM_KERNEL']
 

@@ -3,7 +3,8 @@
 import numpy as np
 
 from .checks import check_limit, check_positive
-from .protocol import Block, Kernel, saturate
+from .kernel import Kernel, saturate
+from .protocol import Block
 
 __all__ = ['pi_current_controller', 'PI_KERNEL']
 

@@ -18,8 +18,9 @@ adaptation adds.
 import numpy as np
 
 from .checks import check_b0, check_nonnegative, check_positive
+from .kernel import Kernel, jitable
 from .pid import PID_KERNEL
-from .protocol import Block, Kernel, jitable
+from .protocol import Block
 
 __all__ = ['feedforward_pid_controller', 'FEEDFORWARD_PID_KERNEL',
            'nominal_current']

@@ -1,6 +1,7 @@
 """Ideal current source: the design's assumption that i follows i_ref."""
 
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['ideal_current_source', 'IDEAL_CURRENT_KERNEL']
 

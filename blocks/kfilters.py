@@ -4,7 +4,8 @@ import numpy as np
 
 from ._interlaced import FILTER_SIGNALS
 from .checks import check_positive
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['kfilters', 'KFILTERS_KERNEL']
 

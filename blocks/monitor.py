@@ -9,7 +9,8 @@ from ._interlaced import (
 )
 from .adaptive_law import LAW_RULES
 from .checks import check_b0, check_nonnegative
-from .protocol import GAIN_3X3, Block, Kernel
+from .kernel import GAIN_3X3, Kernel
+from .protocol import Block
 
 __all__ = ['lyapunov_monitor', 'MONITOR_KERNEL']
 

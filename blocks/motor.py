@@ -1,7 +1,8 @@
 """Electrical part of the DC motor: the armature circuit."""
 
 from .checks import check_finite, check_positive
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['motor', 'MOTOR_KERNEL']
 

@@ -1,7 +1,8 @@
 """Linear PID position controller, the baseline to compare against."""
 
 from .checks import check_nonnegative, check_positive
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['pid_position_controller', 'PID_KERNEL']
 

@@ -1,7 +1,8 @@
 """Second-order reference model that turns a set-point into a trajectory."""
 
 from .checks import check_positive
-from .protocol import Block, Kernel
+from .kernel import Kernel
+from .protocol import Block
 
 __all__ = ['reference_model', 'REFERENCE_KERNEL']
 

@@ -185,7 +185,7 @@ def _kernel(kernel, where, seen):
 
 
 def _jitable_sources():
-    helpers = sorted(blocks.protocol.JITABLE,
+    helpers = sorted(blocks.kernel.JITABLE,
                      key=lambda fn: (fn.__module__, fn.__qualname__))
     return [[fn.__module__, fn.__qualname__, _source(fn)] for fn in helpers]
 

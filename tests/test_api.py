@@ -8,7 +8,7 @@ import blocks
 import systems
 from blocks._interlaced import gain_product, inverse_quadratic
 from blocks.checks import gain_matrix
-from blocks.protocol import GAIN_3X3
+from blocks.kernel import GAIN_3X3
 from systems import NOMINAL_PLANT, UnknownNameError, simulate
 
 TIMEPTS = np.linspace(0, 0.5, 101)

@@ -232,7 +232,7 @@ def test_kernel_broadcasts_over_columns_as_each_column_alone(name):
 
 
 def test_entries_unpack_floats_and_pass_arrays_of_columns():
-    from blocks.protocol import entries
+    from blocks.kernel import entries
     values = entries(np.array([1.5, 2.0]))
     assert values == [1.5, 2.0] and all(type(v) is float for v in values)
     columns = np.arange(6.0).reshape(2, 3)

@@ -4,7 +4,7 @@ A kernel (`blocks.Kernel`) is plain Python that numba compiles unchanged;
 what it calls must be numba's too: numpy's elementwise functions and
 arithmetic are, the helpers marked `blocks.jitable` are registered here
 (``numba.extending.register_jitable``), and each kernel primitive
-(`blocks.protocol.PRIMITIVES`, e.g. `blocks.saturate`) gets its scalar
+(`blocks.kernel.PRIMITIVES`, e.g. `blocks.saturate`) gets its scalar
 implementation as numba's overload.  This happens once, before the first
 loop is compiled, and again for helpers marked since.
 """
@@ -12,7 +12,7 @@ loop is compiled, and again for helpers marked since.
 import hashlib
 import inspect
 
-from blocks.protocol import JITABLE, PRIMITIVES
+from blocks.kernel import JITABLE, PRIMITIVES
 
 __all__ = ['register', 'source_of', 'sources_digest']
 
