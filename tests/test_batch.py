@@ -6,7 +6,6 @@ import control as ct
 import numpy as np
 import pytest
 
-import blocks
 import systems
 from systems import DivergenceError, UnknownNameError, fast, simulate_batch
 
@@ -199,14 +198,8 @@ LSODA = {'solve_ivp_method': 'LSODA',
 
 def half_estimates(loop):
     """Zero, but the adaptive law's estimates at half the true values."""
-    x0 = np.zeros(loop.nstates)
-    estimates = {**ESTIMATES, 'p': 1 / ESTIMATES['b0']}
-    for key, signal in zip(('a1', 'a2', 'b0', 'p'), blocks.ESTIMATE_SIGNALS,
-                           strict=True):
-        label = f'adaptive_law_{signal}'
-        if label in loop.state_labels:
-            x0[loop.state_labels.index(label)] = estimates[key]
-    return x0
+    return systems.initial_state(
+        loop, ESTIMATES if systems.takes_estimates(loop) else None)
 
 
 @pytest.mark.filterwarnings('ignore:invalid value:RuntimeWarning')

@@ -29,14 +29,8 @@ HALF = {key: systems.NOMINAL_PLANT[key] / 2 for key in ('a1', 'a2', 'b0')}
 
 def initial_state(loop):
     """Zero, but the adaptive law's estimates at half the true values."""
-    x0 = np.zeros(loop.nstates)
-    estimates = {**HALF, 'p': 2 / systems.NOMINAL_PLANT['b0']}
-    for key, signal in zip(('a1', 'a2', 'b0', 'p'), blocks.ESTIMATE_SIGNALS,
-                           strict=True):
-        label = f'adaptive_law_{signal}'
-        if label in loop.state_labels:
-            x0[loop.state_labels.index(label)] = estimates[key]
-    return x0
+    return systems.initial_state(
+        loop, HALF if systems.takes_estimates(loop) else None)
 
 
 def assert_same_response(fast_resp, ct_resp, tol):
