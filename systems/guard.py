@@ -208,18 +208,21 @@ class DivergenceGuard:
                 raise fast.VariantsFailedError(range(x.shape[0]), "stalled")
             raise self.stall(t, self.steps)
 
-    def divergence(self, t, k, value, steps=None):
-        """The `DivergenceError` of state `k` at `value`, at time `t`."""
+    def divergence(self, t, k, value, steps=None, detail=''):
+        """The `DivergenceError` of state `k` at `value`, at time `t`.
+
+        `detail` is said after the state (what else the run saw).
+        """
         given = (', given in state_bounds' if self.labels[k] in self.given
                  else '')
         return DivergenceError(
             f"simulation of '{self.name}' diverged at t = {t:.4g} s: "
             f"state '{self.labels[k]}' reached {value:.3g} (bound "
-            f"{self.bounds[k]:.3g}{given})",
+            f"{self.bounds[k]:.3g}{given}){detail}",
             causes=self.causes['divergence'], time=t,
             steps=self.steps if steps is None else steps)
 
-    def stall(self, t, steps):
+    def stall(self, t, steps, detail=''):
         """The `DivergenceError` of a run stopped by the stall rule."""
         budget, elapsed = self.budget, t - self.t0
         if steps > budget:
@@ -233,7 +236,7 @@ class DivergenceGuard:
                    f"budget of {budget}")
         return DivergenceError(
             f"simulation of '{self.name}' stalled at t = {t:.4g} s: "
-            f"{why} (raise step_budget for a run that is slow on "
+            f"{why}{detail} (raise step_budget for a run that is slow on "
             f"purpose)", causes=self.causes['stall'], time=t, steps=steps)
 
 

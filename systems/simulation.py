@@ -244,11 +244,14 @@ def _kernel_response(kernel_loop, run, params):
         bounds=guard.bounds, budget=guard.budget,
         **_cvode_options(run.kwargs))
     guard.steps = result.steps      # what it judged, as the other paths'
+    detail = (f"; its right-hand side was not finite {result.not_finite} "
+              "times (a block divided by zero or returned inf or NaN)"
+              if result.not_finite else '')
     if result.status in ('diverged', 'not finite'):
         raise guard.divergence(result.t, result.state, result.value,
-                               result.steps)
+                               result.steps, detail)
     if result.status == 'stalled':
-        raise guard.stall(result.t, result.steps)
+        raise guard.stall(result.t, result.steps, detail)
     if result.status != 'done':
         raise solver_failure(run.loop, kernel_loop.failure(result))
     return kernel_loop.response(result, run.v, params)

@@ -232,3 +232,32 @@ def test_the_environment_switches_the_compiled_path_off(monkeypatch):
     assert systems.paths.choose(systems.adaptive_loop()).path == 'numpy'
     with pytest.raises(ValueError, match='switched off'):
         systems.paths.choose(systems.adaptive_loop(), path='compiled')
+
+
+# -- compiled code cannot raise: what is not finite is refused, not used ------
+
+def _inverse(t, yr, theta, K):
+    return (K / (yr - theta),)          # divides by zero where theta = yr
+
+
+def _root(t, yr, theta, K):
+    return (K * np.sqrt(1.0 - t) * (yr - theta),)     # NaN after t = 1
+
+
+@pytest.mark.filterwarnings('ignore:invalid value encountered in sqrt')
+@pytest.mark.parametrize('output', [_inverse, _root])
+def test_a_kernel_that_gives_no_number_fails_the_run_by_name(output):
+    """Compiled code divides by zero as numpy does (inf); a derivative
+    that is not finite is refused to CVODE, and the run fails saying so,
+    where python-control's path raises the block's own error or stops at
+    the non-finite state."""
+    block = blocks.Block(blocks.Kernel(params=('K',), output=output),
+                         inputs=['yr', 'theta'], outputs=['i_ref'],
+                         params={'K': 0.5}, name='broken')
+    loop = systems.closed_loop(block)
+    timepts, v = systems.setpoint_steps([0.0, 0.4], hold=1.0)
+    with pytest.raises(systems.SimulationError, match='not finite') as info:
+        systems.simulate(loop, timepts, v)
+    assert "'closed_loop'" in str(info.value)
+    with pytest.raises((ArithmeticError, systems.SimulationError)):
+        systems.simulate(loop, timepts, v, solve_ivp_method='LSODA')

@@ -163,7 +163,7 @@ from systems.compiled import runtime
 N, NU, NP = {n}, {nu}, {np_}
 
 
-@njit(cache={cache})
+@njit(cache={cache}, error_model='numpy')
 def evaluate(t, x, p, u, dx, y, want_dx, want_y):
 {body}
     if want_dx:
@@ -172,7 +172,7 @@ def evaluate(t, x, p, u, dx, y, want_dx, want_y):
 {outputs}
 
 
-@njit(cache={cache})
+@njit(cache={cache}, error_model='numpy')
 def rhs_into(t, x, dx, buffer):
     p, T, U = runtime.parts(buffer, NP)
     u = np.empty(max(NU, 1))
@@ -187,16 +187,24 @@ _JAC = types.intc(types.float64, types.voidptr, types.voidptr,
                   types.voidptr, types.voidptr)
 
 
-@cfunc(_RHS, cache={cache})
+@cfunc(_RHS, cache={cache}, error_model='numpy')
 def rhs(t, y, ydot, data):
+    # Division by zero gives inf here (numpy's error model: a compiled
+    # callback cannot raise); a derivative that is not finite is reported
+    # to CVODE as a recoverable failure (it retries a smaller step) and
+    # counted in the buffer, for the error the run ends with.
     nT = np.int64(carray(data, runtime.HEADER, np.float64)[2])
     buffer = carray(data, runtime.HEADER + NP + (NU + 1) * nT, np.float64)
-    rhs_into(t, runtime.array_of(data, 0, y, N),
-             runtime.array_of(data, 0, ydot, N), buffer)
+    dx = runtime.array_of(data, 0, ydot, N)
+    rhs_into(t, runtime.array_of(data, 0, y, N), dx, buffer)
+    for i in range(N):
+        if not abs(dx[i]) < np.inf:
+            buffer[3] += 1.0
+            return 1
     return 0
 
 
-@cfunc(_JAC, cache={cache})
+@cfunc(_JAC, cache={cache}, error_model='numpy')
 def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
     # Forward differences, increments as SUNDIALS' dense difference
     # quotient: sqrt(unit roundoff) * max(|x_j|, 1e-5).
@@ -218,10 +226,13 @@ def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
         inverse = 1.0 / ((xj + increment) - xj)
         for i in range(N):
             Jd[i + j * N] = (fj[i] - f0[i]) * inverse
+            if not abs(Jd[i + j * N]) < np.inf:
+                buffer[3] += 1.0
+                return 1
     return 0
 
 
-@njit(cache={cache})
+@njit(cache={cache}, error_model='numpy')
 def outputs(times, X, buffer, Y):
     """The loop's outputs Y (noutputs, m) at the times, states X (m, n)."""
     p, T, U = runtime.parts(buffer, NP)
@@ -253,7 +264,7 @@ def source(plan_, injected=False):
         module, qualname = function.__module__, function.__qualname__
         if not injected:
             imports.append(f"from {module} import {qualname} as _{name}")
-        jits.append(f"{name} = njit(_{name})")
+        jits.append(f"{name} = njit(_{name}, error_model='numpy')")
     loop = plan_.loop
     return _TEMPLATE.format(
         name=loop.name, imports='\n'.join(imports), jits='\n'.join(jits),

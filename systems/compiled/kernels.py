@@ -30,7 +30,7 @@ def register():
     from numba.extending import overload, register_jitable
     for helper in JITABLE:
         if helper not in _registered:
-            register_jitable(helper)
+            register_jitable(error_model='numpy')(helper)
             _registered.add(helper)
     for primitive, scalar in PRIMITIVES.items():
         if primitive not in _registered:
@@ -40,7 +40,7 @@ def register():
             namespace = {'scalar': scalar}
             exec(f"def typer({names}):\n    return scalar\n", namespace)
             overload(primitive)(namespace['typer'])
-            register_jitable(scalar)
+            register_jitable(error_model='numpy')(scalar)
             _registered.add(primitive)
 
 

@@ -99,9 +99,12 @@ class Run:
         Its value there.
     steps, rhs_calls, jacobians : int
         The steps taken and CVODE's counters.
+    not_finite : int
+        Right-hand sides (or Jacobians) that were not finite, each refused
+        to CVODE as a recoverable failure.
     """
 
-    def __init__(self, times, states, outputs, info):
+    def __init__(self, times, states, outputs, info, not_finite=0):
         self.times, self.states, self.outputs = times, states, outputs
         code = int(info[0])
         names = {value: key for key, value in runtime.STATUS.items()}
@@ -111,6 +114,7 @@ class Run:
                                           float(info[3]))
         self.steps, self.rhs_calls, self.jacobians = (
             int(info[4]), int(info[5]), int(info[6]))
+        self.not_finite = int(not_finite)
 
 
 class KernelLoop:
@@ -167,7 +171,7 @@ class KernelLoop:
         times, X = t_eval[:filled], X[:filled]
         Y = np.empty((self.loop.noutputs, filled))
         self.module.outputs(times, X, buffer, Y)
-        return Run(times, X.T, Y, info)
+        return Run(times, X.T, Y, info, buffer[3])
 
     @staticmethod
     def failure(run):
@@ -175,8 +179,14 @@ class KernelLoop:
         if run.status == 'setup':
             return "CVODE could not be set up (out of memory?)"
         meaning = sundials.FLAGS.get(run.flag, 'see the CVODE guide')
-        return (f"CVODE failed at t = {run.t:.4g} s after {run.steps} steps "
-                f"with flag {run.flag} ({meaning})")
+        message = (f"CVODE failed at t = {run.t:.4g} s after {run.steps} "
+                   f"steps with flag {run.flag} ({meaning})")
+        if run.not_finite:
+            message += (f"; the right-hand side was not finite "
+                        f"{run.not_finite} times (a block divided by zero "
+                        "or returned inf or NaN: the other paths raise the "
+                        "block's own error there)")
+        return message
 
     def response(self, run, inputs, params):
         """The `TimeResponseData` of a run, as python-control labels it."""

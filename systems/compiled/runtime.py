@@ -12,11 +12,15 @@ states at the requested times come from CVODE's interpolant
 
 The run's data travel in one float64 buffer (CVODE's ``user_data``):
 
-``[getarray, densedata, nT, 0 | P (np) | T (nT) | U (nu*nT)]``
+``[getarray, densedata, nT, bad | P (np) | T (nT) | U (nu*nT)]``
 
 the first two entries being C function addresses (stored as int64), then
-the packed parameters, the time grid and the inputs on it, so that new
-parameters, grids or inputs never recompile anything.
+the number of time points, a count of right-hand sides (or Jacobians)
+that were not finite (the callbacks report them to CVODE as recoverable
+failures), then the packed parameters, the time grid and the inputs on
+it, so that new parameters, grids or inputs never recompile anything.
+Compiled code divides by zero as numpy does (inf, nan), since a
+compiled callback cannot raise.
 """
 
 import numpy as np
@@ -192,6 +196,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
             status = L[cv.CVodeSetUserData](memory, buffer.ctypes)
         if status == 0:
             status = L[cv.CVodeSetStopTime](memory, tf)
+        if status == 0:     # no "t + h = t" warnings: the guard judges
+            status = L[cv.CVodeSetMaxHnilWarns](memory, -1)
         if status == 0 and max_step > 0:
             status = L[cv.CVodeSetMaxStep](memory, max_step)
         if status == 0 and first_step > 0:

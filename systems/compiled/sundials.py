@@ -58,6 +58,7 @@ _SIGNATURES = {
     'CVodeSetMaxNumSteps': ('cvode', _I, [_H, _L]),
     'CVodeSetStopTime': ('cvode', _I, [_H, _D]),
     'CVodeSetMaxStep': ('cvode', _I, [_H, _D]),
+    'CVodeSetMaxHnilWarns': ('cvode', _I, [_H, _I]),    # < 0: none
     'CVodeSetInitStep': ('cvode', _I, [_H, _D]),
     'CVode': ('cvode', _I, [_H, _D, _H, _P, _I]),        # (mem, tout, y,
     #                                                       tret*, itask)
