@@ -148,9 +148,39 @@ def _connect(path, readonly=False):
                                isolation_level=None)
     connection = sqlite3.connect(path, timeout=BUSY_TIMEOUT,
                                  isolation_level=None)
-    connection.execute('PRAGMA journal_mode=WAL')
-    connection.execute('PRAGMA synchronous=NORMAL')
+    try:
+        _wal(connection)
+        connection.execute('PRAGMA synchronous=NORMAL')
+    except sqlite3.Error:
+        connection.close()
+        raise
     return connection
+
+
+#: SQLite's result codes of a database another connection holds.
+_SQLITE_BUSY, _SQLITE_LOCKED = 5, 6
+
+
+def _wal(connection):
+    """Switch to WAL, waiting while another process holds the file.
+
+    Turning a new file to WAL needs it alone, and SQLite answers "busy"
+    at once, without its busy handler: two processes creating one store
+    at the same instant wait here in turn (up to `BUSY_TIMEOUT`).  By the
+    error's result code; where Python gives none (before 3.11), any
+    operational error is waited out until the timeout.
+    """
+    deadline = time.monotonic() + BUSY_TIMEOUT
+    while True:
+        try:
+            connection.execute('PRAGMA journal_mode=WAL')
+            return
+        except sqlite3.OperationalError as error:
+            code = getattr(error, 'sqlite_errorcode', _SQLITE_BUSY) & 0xFF
+            if code not in (_SQLITE_BUSY, _SQLITE_LOCKED) or \
+                    time.monotonic() > deadline:
+                raise
+            time.sleep(0.01)
 
 
 def damaged(path, error):

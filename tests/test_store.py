@@ -502,3 +502,39 @@ def test_an_empty_file_becomes_a_store(tmp_path):
     assert sweep(PID, KP[:1], TIMEPTS, V, progress=False, store=path)[0][
         'ok']
     assert len(load_records(path)) == 1
+
+
+def test_processes_creating_one_store_at_once_wait_for_each_other(tmp_path):
+    """A new file turned to WAL by several connections at the same instant:
+    SQLite answers "database is locked" at once to all but one (its
+    deadlock rule, without the busy handler), which made one of two
+    sweepers fail in CI; `store._wal` waits its turn.  (Measured: three
+    connections in 100 trials, 8 failures with the plain pragma.)"""
+    from systems.store import _wal
+
+    def trial(path):
+        barrier, errors = threading.Barrier(3), []
+
+        def connect():
+            connection = sqlite3.connect(path, timeout=60,
+                                         isolation_level=None)
+            barrier.wait()
+            try:
+                _wal(connection)
+                connection.execute('BEGIN IMMEDIATE')
+                connection.execute('CREATE TABLE IF NOT EXISTS t (x)')
+                connection.execute('COMMIT')
+            except sqlite3.OperationalError as error:
+                errors.append(error)
+            finally:
+                connection.close()
+
+        threads = [threading.Thread(target=connect) for _ in range(3)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        return errors
+
+    for k in range(100):
+        assert trial(tmp_path / f'new{k}.db') == []
