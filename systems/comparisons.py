@@ -20,7 +20,7 @@ plants shows the causes apart:
 
 import blocks
 
-from .loops import _merged, adaptive_loop, closed_loop, pid_loop
+from .loops import adaptive_loop, closed_loop, merged_overrides, pid_loop
 from .parameters import NOMINAL_PLANT, pid_gains
 
 __all__ = ['feedforward_pid_loop', 'comparison_loops', 'nominal_model',
@@ -45,7 +45,7 @@ def nominal_model(model=None):
     dict
     """
     defaults = {f'{key}n': NOMINAL_PLANT[key] for key in ('a1', 'a2', 'b0')}
-    return _merged('nominal model parameter', model, defaults)
+    return merged_overrides('nominal model parameter', model, defaults)
 
 
 def feedforward_pid_loop(ideal_current=False, *, plant=None, gains=None,
@@ -82,7 +82,7 @@ def feedforward_pid_loop(ideal_current=False, *, plant=None, gains=None,
         Input ``v``; the outputs of `closed_loop`; parameters of the loop
         blocks and the controller's ``pid_*`` and ``a1n, a2n, b0n``.
     """
-    p = _merged('PID gain', pid, pid_gains())
+    p = merged_overrides('PID gain', pid, pid_gains())
     controller = blocks.feedforward_pid_controller(**p,
                                                    **nominal_model(model))
     return closed_loop(controller, plant=plant, gains=gains,

@@ -14,7 +14,8 @@ import blocks
 from .errors import UnknownNameError
 from .parameters import NOMINAL_GAINS, NOMINAL_PLANT, pid_gains
 
-__all__ = ['closed_loop', 'adaptive_loop', 'pid_loop', 'MEASURED_SIGNALS']
+__all__ = ['closed_loop', 'adaptive_loop', 'pid_loop', 'MEASURED_SIGNALS',
+           'merged_overrides']
 
 #: Signals a controller may read: the set-point, the reference model's
 #: outputs and the two measurements (angle and armature current).
@@ -26,7 +27,7 @@ _LOOP_OUTPUTS = ['theta', 'omega', 'yr', 'yr_dot', 'yr_ddot', 'i_ref', 'i',
                  'u']
 
 
-def _merged(what, overrides, defaults):
+def merged_overrides(what, overrides, defaults):
     """`defaults` updated with `overrides`, refusing names it does not have."""
     overrides = dict(overrides or {})
     unknown = sorted(set(overrides) - set(defaults))
@@ -123,9 +124,9 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
     if sensor is not None:
         controller = _reading_sensor(controller, sensor)
         outputs = ['theta_meas', *outputs]
-    plant = _merged('plant parameter', plant, NOMINAL_PLANT)
+    plant = merged_overrides('plant parameter', plant, NOMINAL_PLANT)
     drive_gains = {k: NOMINAL_GAINS[k] for k in _DRIVE_GAINS}
-    gains = _merged('loop gain', gains, drive_gains)
+    gains = merged_overrides('loop gain', gains, drive_gains)
 
     plant_blocks = [blocks.arm(plant['a1'], plant['a2'], plant['b0'])]
     if ideal_current:
@@ -189,7 +190,7 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         ``a1_hat, a2_hat, b0_hat, p_hat`` and the monitor's outputs.
     """
     monitor = bool(adapt) if monitor is None else monitor
-    g = _merged('gain', gains, NOMINAL_GAINS)
+    g = merged_overrides('gain', gains, NOMINAL_GAINS)
     law_gains = {k: g[k] for k in ('c1', 'c2', 'k1', 'k2', 'd1', 'gamma_p',
                                    'Gamma')}
     controller = [
@@ -198,7 +199,7 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
                             adapt=adapt)]
     extra, outputs = [], list(blocks.ESTIMATE_SIGNALS)
     if monitor:
-        truth = _merged('plant parameter', plant, NOMINAL_PLANT)
+        truth = merged_overrides('plant parameter', plant, NOMINAL_PLANT)
         extra.append(blocks.lyapunov_monitor(
             truth['a1'], truth['a2'], truth['b0'], **law_gains))
         outputs += ['eps1', 'eps2', 'z1', 'z2', 'V', 'dissipation_rate',
@@ -234,7 +235,7 @@ def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
     InterconnectedSystem
         Input ``v``; the outputs of `closed_loop`.
     """
-    p = _merged('PID gain', pid, pid_gains())
+    p = merged_overrides('PID gain', pid, pid_gains())
     return closed_loop(blocks.pid_position_controller(**p), plant=plant,
                        gains=gains, ideal_current=ideal_current,
                        sensor=sensor, name=name)

@@ -405,6 +405,3 @@ def _check_finite_outputs(loop, resp):
             f"finite at t = {resp.time[col]:.4g} s",
             causes=likely_causes(loop, 'divergence'))
 
-
-#: Earlier names, still read by `systems.sweep` and tests/test_compiled.py.
-_Run = CheckedRun

@@ -41,6 +41,10 @@ class Plan:
         function used.
     lines : list of str
         The body of ``evaluate``.
+    updates : list of str
+        The lines of ``evaluate`` that write the state derivatives.
+    outputs : list of str
+        The lines of ``evaluate`` that write the loop's outputs.
     nparams : int
         Length of the packed parameter vector.
     offsets : list of int
@@ -52,7 +56,8 @@ class Plan:
     def __init__(self, loop):
         self.loop = loop
         self.kernels, self.lines, self.offsets = [], [], []
-        self.nparams = 0
+        self.updates, self.outputs = [], []
+        self.nparams, self.digest = 0, None
 
 
 def _expression(terms, names):
@@ -98,11 +103,9 @@ def plan(loop):
     # Signal names: block outputs, loop inputs, the zero signal.
     names = [f"s{k}" for k in range(diagram.inputs.start)] \
         + [f"u[{m}]" for m in range(diagram.ninputs)] + ['0.0']
-    lines, updates = result.lines, []
     for stage in diagram.stages:
         block = diagram.blocks[stage.blocks[0]]
-        _block_lines(result, block, names, lines, updates)
-    result.updates = updates
+        _block_lines(result, block, names, result.lines, result.updates)
     result.outputs = [f"y[{j}] = " + _expression(terms, names)
                       for j, terms in enumerate(diagram.outputs.terms)]
     text = source(result)

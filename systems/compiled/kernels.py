@@ -19,12 +19,6 @@ __all__ = ['register', 'source_of', 'sources_digest']
 _registered = set()
 
 
-def _overload_with(implementation):
-    def typer(*args):
-        return implementation
-    return typer
-
-
 def register():
     """Make every `jitable` helper and primitive known to numba."""
     from numba.extending import overload, register_jitable
