@@ -14,7 +14,10 @@ rtol 1e-8, atol 1e-10.  Side by side, in this process:
 1. one run: ``ct.input_output_response`` (LSODA); the hand-fused numpy
    right-hand side of `benchmarks/fused.py` with ``solve_ivp`` (LSODA,
    states only: the yardstick, ratio 1); `systems.simulate` on the numpy
-   fast path (LSODA) and on the compiled path (CVODE, the default);
+   fast path (LSODA) and on the compiled path: CVODE (the default) and
+   LSODA through `scipy.integrate.odeint` (``solve_ivp_method='odeint'``,
+   the route taken where SUNDIALS is missing or hidden by
+   ``INTERLACED_SUNDIALS=0``);
 2. 64 plant variants (payload x0-3, friction x0.5-3, resistance
    x0.8-1.3) through `systems.sweep`: compiled in this process, compiled
    on a pool of warm worker processes (started and warmed before the
@@ -52,6 +55,7 @@ import systems
 
 #: Goals of issues 10 and 12.
 GOALS = {'numpy simulate / fused': 1.2, 'compiled simulate / fused': 0.05,
+         'compiled odeint simulate / fused': 0.06,
          '64 variants / fused run': 2.0, 'study of 10,000 [s]': 60.0,
          'compile cold [s]': 5.0, 'compile cached [s]': 0.5}
 
@@ -122,6 +126,8 @@ def single_runs(repeat):
             loop, timepts, v, estimates=estimates, solve_ivp_method=SOLVER),
         'systems.simulate, compiled (CVODE)': lambda: systems.simulate(
             loop, timepts, v, estimates=estimates),
+        'systems.simulate, compiled (odeint)': lambda: systems.simulate(
+            loop, timepts, v, estimates=estimates, solve_ivp_method='odeint'),
     }
     runs[list(runs)[-1]]()                  # compiled once, not timed
     times, results = dict.fromkeys(runs, np.inf), {}
@@ -145,7 +151,9 @@ def single_runs(repeat):
         'numpy simulate / fused':
             times['systems.simulate, numpy fast path (LSODA)'] / fused,
         'compiled simulate / fused':
-            times['systems.simulate, compiled (CVODE)'] / fused}
+            times['systems.simulate, compiled (CVODE)'] / fused,
+        'compiled odeint simulate / fused':
+            times['systems.simulate, compiled (odeint)'] / fused}
 
 
 def variant_sweeps(repeat, count, pool, fused):
@@ -272,8 +280,8 @@ def main():
     cores = len(os.sched_getaffinity(0)) if hasattr(
         os, 'sched_getaffinity') else os.cpu_count()
     print(f"cores: {cores}; numpy {np.__version__}, scipy "
-          f"{scipy.__version__}, python-control {ct.__version__}; compiled "
-          f"path: {systems.compiled.unavailable() or 'available'}")
+          f"{scipy.__version__}, python-control {ct.__version__}; "
+          f"simulations run on {systems.compiled.status()}")
     loop, timepts, _, _ = scenario()
     print(f"scenario: adaptive loop, {len(loop.syslist)} blocks, "
           f"{loop.nstates} states; {timepts[-1]:g} s, {timepts.size} "
@@ -291,7 +299,7 @@ def main():
     print("\ngoals:")
     for name, value in ratios.items():
         goal = GOALS[name]
-        print(f"  {name:28s}{value:9.3f}   (at most {goal:g}: "
+        print(f"  {name:34s}{value:9.3f}   (at most {goal:g}: "
               f"{'met' if value <= goal else 'MISSED'})")
 
 

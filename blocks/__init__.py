@@ -22,11 +22,21 @@ from .arm import arm
 from .current_controller import pi_current_controller
 from .feedforward_pid import feedforward_pid_controller
 from .ideal_current import ideal_current_source
-from .kernel import GAIN_3X3, Expansion, Kernel, jitable, saturate
+from .identity import KernelIdentityError
+from .kernel import (
+    GAIN_3X3,
+    Expansion,
+    Kernel,
+    KernelError,
+    KernelReturnError,
+    jitable,
+    saturate,
+)
 from .kfilters import kfilters
 from .monitor import lyapunov_monitor
 from .motor import motor
 from .naming import (
+    ParameterCaseWarning,
     ParameterClashError,
     check_parameter_clashes,
     leaf_blocks,
@@ -44,6 +54,9 @@ __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
            'ESTIMATE_SIGNALS', 'FILTER_SIGNALS', 'REFERENCE_SIGNALS',
            'observer_p0',
            'Block', 'Kernel', 'Expansion', 'Declaration', 'declaration',
-           'jitable', 'saturate', 'GAIN_3X3',
-           'ParameterClashError', 'check_parameter_clashes', 'leaf_blocks',
+           'jitable', 'saturate', 'GAIN_3X3', 'KernelError',
+           'KernelIdentityError',
+           'KernelReturnError',
+           'ParameterClashError', 'ParameterCaseWarning',
+           'check_parameter_clashes', 'leaf_blocks',
            'parameter_names', 'prefixed']

@@ -1,6 +1,6 @@
 """Quantities of the interlaced design shared by the law and the monitor.
 
-Symbols follow the seed paper and ``shared/notes/derivation.md``: filter
+Symbols follow the seed paper and ``docs/derivation.md``: filter
 states ``xi0 = [xi01, xi02]``, ``xi1``, ``xi2``, ``v0``; estimates
 ``thetahat = [a1_hat, a2_hat, b0_hat]`` and ``p_hat`` (of ``1/b0``).
 """

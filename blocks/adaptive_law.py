@@ -39,7 +39,7 @@ def _law(t, a1_hat, a2_hat, b0_hat, p_hat, theta, yr, yr_dot, yr_ddot,
          G32, G33, sign_b0, adapt):
     """Outputs ``i_ref, n1, n2`` and the estimates; their derivatives.
 
-    The printed equations with the corrections of the derivation note;
+    The printed equations with the corrections of docs/derivation.md;
     ``y = theta``.  With ``adapt = 0`` every derivative of the estimates is
     zero, here and where it enters the command: the certainty-equivalence
     backstepping controller on frozen estimates.

@@ -135,10 +135,15 @@ def gain_matrix(Gamma, size=3, name='Gamma', check=True):
     ndarray of shape (size, size)
     """
     try:
-        G = np.asarray(Gamma, dtype=float)
+        raw = np.asarray(Gamma)
+        # float() would drop a complex matrix's imaginary part (a warning)
+        G = None if raw.dtype.kind == 'c' else raw.astype(float)
     except (TypeError, ValueError):
         raise TypeError(
             f"parameter '{name}' must be numeric, got {Gamma!r}") from None
+    if G is None:
+        raise TypeError(f"parameter '{name}' must be real, got complex "
+                        f"values {Gamma!r}")
     if G.ndim == 0:
         G = G * np.eye(size)
     elif G.shape == (size,):

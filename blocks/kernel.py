@@ -16,9 +16,61 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .checks import gain_matrix
+from .identity import check_kernel
 
 __all__ = ['Kernel', 'Expansion', 'jitable', 'saturate', 'entries',
-           'JITABLE', 'PRIMITIVES', 'GAIN_3X3']
+           'JITABLE', 'PRIMITIVES', 'GAIN_3X3', 'KernelError',
+           'KernelReturnError']
+
+class KernelError(ValueError):
+    """A block's kernel function that cannot run as it is written.
+
+    Attributes
+    ----------
+    block : str
+        The block's name.
+    function : str
+        The kernel function's qualified name.
+    reason : str
+        What is wrong, in a line.
+    remedy : str
+        The way out.
+    """
+
+    def __init__(self, block, function, reason, remedy):
+        self.block, self.function = block, function
+        self.reason, self.remedy = reason, remedy
+        named = (f"block '{block}': " if block is not None else '') + (
+            f"kernel {function} " if function is not None else '')
+        super().__init__(f"{named}{reason}; {remedy}")
+
+    def __reduce__(self):           # pickled back from worker processes
+        return type(self), (self.block, self.function, self.reason,
+                            self.remedy)
+
+
+class KernelReturnError(KernelError):
+    """A kernel function returns another count of values than its block
+    has outputs (or states, for an update); see `returned`."""
+
+    @classmethod
+    def of(cls, block, function, what, got, expected):
+        """The error of a kernel that gave `got` `what` for `expected`."""
+        name = getattr(function, '__qualname__', function)
+        per = 'output' if what == 'outputs' else 'state'
+        return cls(block, name, f"returns {got} {what}, expected "
+                   f"{expected}", f"return a tuple of exactly {expected} "
+                   f"values, one per {per} of the block")
+
+
+def returned(values, expected, block, function, what):
+    """`values`, if it holds `expected` entries (a `KernelReturnError`
+    naming the block and the function otherwise)."""
+    if len(values) != expected:
+        raise KernelReturnError.of(block, function, what, len(values),
+                                   expected)
+    return values
+
 
 #: Helpers that kernels call, in plain Python here and compiled by the
 #: compiled path (which registers them with numba when it first runs).
@@ -129,6 +181,15 @@ class Kernel:
     expansions : dict, optional
         Parameter name to `Expansion`, for parameters that the kernel
         takes as several scalars (``Gamma`` as its nine entries).
+
+    Raises
+    ------
+    blocks.KernelIdentityError
+        Where a function reads a value that its compiled identity cannot
+        hold (`blocks.identity`): the values of closure cells and of the
+        module constants a kernel reads are compiled into it, so they must
+        be numbers, strings, tuples, arrays or functions; a list, dict or
+        other object is refused, naming it (make it a parameter).
     """
 
     params: tuple = ()
@@ -162,6 +223,7 @@ class Kernel:
         if unknown:
             raise ValueError(f"expansions of parameters the kernel does not "
                              f"take: {sorted(unknown)}")
+        check_kernel(self)
 
     @property
     def argument_params(self):

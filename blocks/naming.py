@@ -11,13 +11,16 @@ refuses such a pair unless both blocks declare the name shared (`Block`'s
 values; `prefixed` renames a block's parameters so that they cannot clash.
 """
 
+import warnings
+
 import control as ct
 import numpy as np
 
 from .protocol import Block, declaration
 
-__all__ = ['ParameterClashError', 'check_parameter_clashes', 'leaf_blocks',
-           'parameter_names', 'prefixed']
+__all__ = ['ParameterClashError', 'ParameterCaseWarning',
+           'check_parameter_clashes', 'leaf_blocks', 'parameter_names',
+           'own_params', 'prefixed']
 
 
 class ParameterClashError(ValueError):
@@ -42,6 +45,33 @@ class ParameterClashError(ValueError):
             "(blocks.Block(..., shared=[...])) with equal values")
 
 
+class ParameterCaseWarning(UserWarning):
+    """Two parameters of a loop whose names differ only in case.
+
+    Both are legal and distinct (python-control's names are case
+    sensitive), but an override of one after a one-letter slip
+    (``Kp`` for ``kp``) retunes the other loop; `check_parameter_clashes`
+    warns so that the names can be told apart (`prefixed`).
+
+    Attributes
+    ----------
+    parameters : tuple of str
+        The names, sorted.
+    blocks : tuple of str
+        The block that holds each, in the same order.
+    """
+
+    def __init__(self, parameters, blocks):
+        self.parameters, self.blocks = tuple(parameters), tuple(blocks)
+        held = ', '.join(f"{name!r} (block '{block}')"
+                         for name, block in zip(parameters, blocks,
+                                                strict=True))
+        super().__init__(
+            f"parameters {held} differ only in case: an override meant for "
+            f"one and typed with the other's case retunes the wrong block; "
+            f"rename one, e.g. blocks.prefixed(block, '{blocks[0]}_')")
+
+
 def leaf_blocks(systems):
     """The blocks of `systems`, nested interconnects opened up, in order."""
     leaves = []
@@ -53,13 +83,25 @@ def leaf_blocks(systems):
     return leaves
 
 
+def own_params(system):
+    """A block's parameters: none for a linear system without ``params``.
+
+    A `control.TransferFunction` (an input-output system that is not a
+    `control.NonlinearIOSystem`, as a `control.StateSpace` is) has no
+    ``params`` attribute: its coefficients are fixed, so it has no
+    parameters to clash or to override.
+    """
+    return system.params if isinstance(system, ct.NonlinearIOSystem) \
+        else {}
+
+
 def parameter_names(system):
     """Every parameter name of a block or loop (nested ones included)."""
     if not isinstance(system, ct.InterconnectedSystem):
-        return set(system.params)
+        return set(own_params(system))
     names = set(system.params)
     for sys in leaf_blocks(system.syslist):
-        names |= set(sys.params)
+        names |= set(own_params(sys))
     return names
 
 
@@ -86,12 +128,18 @@ def check_parameter_clashes(systems):
         Naming the parameter and both blocks, when two blocks have a
         parameter of the same name that not both declare shared, or that
         both share with different values.
+
+    Warns
+    -----
+    ParameterCaseWarning
+        When two parameter names differ only in case (``Kp`` and ``kp``),
+        naming both and their blocks.
     """
     if isinstance(systems, ct.InterconnectedSystem):
         systems = systems.syslist
     holders = {}
     for sys in leaf_blocks(systems):
-        for name in sys.params:
+        for name in own_params(sys):
             holders.setdefault(name, []).append(sys)
     for name, owners in holders.items():
         first = owners[0]
@@ -108,6 +156,20 @@ def check_parameter_clashes(systems):
                     name, first.name, other.name,
                     f"with different values ({first.params[name]!r} and "
                     f"{other.params[name]!r}), though shared")
+    _warn_case(holders)
+
+
+def _warn_case(holders):
+    """`ParameterCaseWarning` for names that differ only in case."""
+    spellings = {}
+    for name in holders:
+        spellings.setdefault(name.casefold(), []).append(name)
+    for names in spellings.values():
+        if len(names) > 1:
+            names = sorted(names)
+            warnings.warn(ParameterCaseWarning(
+                names, [holders[name][0].name for name in names]),
+                stacklevel=3)
 
 
 def _renaming(function, back):

@@ -27,7 +27,8 @@ import control as ct
 import numpy as np
 
 from .checks import check_any
-from .kernel import Kernel, entries
+from .identity import check_kernel as check_identity
+from .kernel import Kernel, entries, returned
 
 __all__ = ['Block', 'Declaration', 'declaration']
 
@@ -139,28 +140,38 @@ def _check_signature(function, role, expected, name):
                 "states, the inputs and the parameters, by name and in order")
 
 
-def _wrappers(kernel, pack, nx):
-    """python-control's updfcn and outfcn calling the kernel."""
+def _wrappers(kernel, pack, nx, ny, name):
+    """python-control's updfcn and outfcn calling the kernel (each result
+    checked to hold one value per state or output)."""
     both, update, output = (kernel.output_and_update, kernel.update,
                             kernel.output)
     if both is not None:
         def updfcn(t, x, u, params):
-            return both(t, *entries(x), *entries(u), *pack(params))[1]
+            return returned(both(t, *entries(x), *entries(u),
+                                 *pack(params))[1], nx, name, both,
+                            'derivatives')
 
         def outfcn(t, x, u, params):
-            return both(t, *entries(x), *entries(u), *pack(params))[0]
+            return returned(both(t, *entries(x), *entries(u),
+                                 *pack(params))[0], ny, name, both,
+                            'outputs')
 
         return (updfcn if nx else None), outfcn
     updfcn = outfcn = None
     if update is not None:
         def updfcn(t, x, u, params):
-            return update(t, *entries(x), *entries(u), *pack(params))
+            return returned(update(t, *entries(x), *entries(u),
+                                   *pack(params)), nx, name, update,
+                            'derivatives')
     if output is not None and kernel.feedthrough:
         def outfcn(t, x, u, params):
-            return output(t, *entries(x), *entries(u), *pack(params))
+            return returned(output(t, *entries(x), *entries(u),
+                                   *pack(params)), ny, name, output,
+                            'outputs')
     elif output is not None:
         def outfcn(t, x, u, params):
-            return output(t, *entries(x), *pack(params))
+            return returned(output(t, *entries(x), *pack(params)), ny,
+                            name, output, 'outputs')
     return updfcn, outfcn
 
 
@@ -211,6 +222,12 @@ class Block(ct.NonlinearIOSystem):
         Without a kernel: whether `updfcn` and `outfcn` broadcast over a
         trailing axis of columns (see `Declaration.vectorized`); False
         unless given.  A kernel block always does.
+
+    Raises
+    ------
+    blocks.KernelIdentityError
+        Where the kernel reads a value its compiled identity cannot hold
+        (`blocks.Kernel`), naming the block, the function and the value.
     """
 
     def __init__(self, kernel=None, updfcn=None, outfcn=None, *, inputs,
@@ -235,8 +252,9 @@ class Block(ct.NonlinearIOSystem):
                 raise ValueError(f"block '{name}': the kernel takes "
                                  f"parameters {missing} that params lacks")
             self._check_kernel(kernel, states, inputs, outputs, name)
+            check_identity(kernel, name)
             updfcn, outfcn = _wrappers(kernel, lambda p: kernel.pack(
-                [p[n] for n in names]), len(states))
+                [p[n] for n in names]), len(states), len(outputs), name)
             declared = kernel.feedthrough if feedthrough is None \
                 else feedthrough
         else:

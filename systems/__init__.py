@@ -11,6 +11,7 @@ from .errors import (
     AlgebraicLoopError,
     DivergenceError,
     FeedthroughError,
+    SignalError,
     SimulationError,
     UnknownNameError,
 )
@@ -48,10 +49,14 @@ from .variations import (
     physical_variant,
     random_variants,
 )
+from .verify import verify
+from .verify_report import VerifyReport
+from .worst_case import WorstCase, worst_case
 
 __all__ = [
     'UnknownNameError', 'SimulationError', 'DivergenceError',
-    'AlgebraicLoopError', 'FeedthroughError', 'initial_state', 'check_loop',
+    'AlgebraicLoopError', 'FeedthroughError', 'SignalError',
+    'initial_state', 'check_loop',
     'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop', 'pid_loop',
     'feedforward_pid_loop', 'comparison_loops',
     'COMPARISON_NAMES', 'loop_gain', 'linearize_loop', 'rest_point',
@@ -64,5 +69,6 @@ __all__ = [
     'IncompleteSweepError', 'MeasureError', 'StoreError', 'FingerprintError',
     'RayExecutor', 'FACTORS', 'Variant', 'physical_variant',
     'physical_grid', 'random_variants', 'payload_change',
-    'simulate_with_change',
+    'simulate_with_change', 'verify', 'VerifyReport', 'worst_case',
+    'WorstCase',
 ]

@@ -66,9 +66,13 @@ class IncompleteSweepError(RuntimeError):
         The finished runs' records, in the sweep's order.
     remote_traceback : str
         Where a run raised (in a worker, say): the traceback there.
+    close_error : Exception or None
+        The store's failure to close after the sweep stopped (a full
+        disk, say), also in the error's notes; this error is raised all
+        the same.
     """
 
-    remote_traceback = None
+    remote_traceback = close_error = None
 
     def __init__(self, message, finished, total, records):
         super().__init__(message)

@@ -9,7 +9,8 @@ constructor again.
 import difflib
 
 __all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError',
-           'AlgebraicLoopError', 'FeedthroughError', 'closest_names']
+           'AlgebraicLoopError', 'FeedthroughError', 'SignalError',
+           'closest_names']
 
 
 def _restore(cls, args, state):
@@ -144,3 +145,25 @@ class FeedthroughError(_Attributes, ValueError):
     def __init__(self, message, block):
         super().__init__(message)
         self.block = block
+
+
+class SignalError(_Attributes, ValueError):
+    """A loop's signal that no block produces, or that two blocks produce.
+
+    python-control only warns of an input that nothing drives (it reads
+    zero) and adds two outputs of the same name, silently.
+
+    Attributes
+    ----------
+    signal : str
+        The signal's name.
+    block : str
+        The block that reads or outputs it.
+    measured : tuple of str
+        The signals a controller may read (`systems.MEASURED_SIGNALS`).
+    """
+
+    def __init__(self, message, signal, block, measured=()):
+        super().__init__(message)
+        self.signal, self.block = signal, block
+        self.measured = tuple(measured)

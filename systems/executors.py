@@ -32,7 +32,9 @@ class RayExecutor(cf.Executor):
     Each task is a Ray remote function call; its ``ObjectRef.future()``
     is the future.  Ray retries a task whose worker died (``max_retries``,
     3 by default for system failures), so a killed worker loses nothing;
-    a task has no side effect, so running it twice is harmless.
+    a task has no side effect, so running it twice is harmless.  With
+    ``max_retries=0`` the sweep stops with `IncompleteSweepError` instead,
+    every finished run kept; calling it again resumes.
 
     Parameters
     ----------
@@ -73,7 +75,18 @@ class RayExecutor(cf.Executor):
 
     @property
     def workers(self):
-        """CPUs of the Ray cluster."""
+        """CPUs of the Ray cluster.
+
+        Raises
+        ------
+        ValueError
+            Where Ray was shut down (``ray.shutdown()``) since.
+        """
+        if not self._ray.is_initialized():
+            raise ValueError(
+                "this RayExecutor's Ray is shut down (ray.shutdown()): call "
+                "ray.init() and make a new systems.RayExecutor(), or give "
+                "sweep another executor")
         return max(1, int(self._ray.cluster_resources().get('CPU', 1)))
 
 
@@ -81,6 +94,16 @@ def _dask_client(executor):
     distributed = sys.modules.get('distributed')
     return distributed is not None and isinstance(executor,
                                                   distributed.Client)
+
+
+def _check_running(executor, client):
+    """Refuse a Dask client that is closed (or closing, or not yet up)."""
+    status = str(getattr(client.status, 'value', client.status))
+    if status != 'running':
+        raise ValueError(
+            f"executor {type(executor).__name__} is a Dask client that is "
+            f"not running (status {status!r}): give sweep a running "
+            "distributed.Client (or executor=None to run here)")
 
 
 def as_pool(executor):
@@ -96,10 +119,14 @@ def as_pool(executor):
     ------
     TypeError
         For anything else, saying what is accepted.
+    ValueError
+        For a Dask client that is not running (closed, say) or a pool
+        that is shut down, naming the executor.
     """
     if executor is None:
         return Pool(None, 1)
     if _dask_client(executor):
+        _check_running(executor, executor)
         workers = sum(executor.nthreads().values())
         return Pool(executor.get_executor(pure=False), max(1, workers))
     if isinstance(executor, RayExecutor):
@@ -107,7 +134,14 @@ def as_pool(executor):
     if isinstance(executor, cf.Executor):
         client = getattr(executor, '_client', None)    # Dask's own executor
         if _dask_client(client):
+            _check_running(executor, client)
             return Pool(executor, max(1, sum(client.nthreads().values())))
+        # The pools of concurrent.futures say so there once shut down.
+        if getattr(executor, '_shutdown', False) or \
+                getattr(executor, '_shutdown_thread', False):
+            raise ValueError(
+                f"executor {type(executor).__name__} is shut down: give "
+                "sweep a running pool (or executor=None to run here)")
         # The pools of concurrent.futures keep their size there.
         workers = getattr(executor, '_max_workers', None) or os.cpu_count()
         return Pool(executor, max(1, int(workers)))

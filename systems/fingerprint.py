@@ -8,34 +8,41 @@ depends on (`run_keys`):
   declaration (its ``construction`` arguments, such as the angle
   sensor's seed and bandwidth, included), its equations, and the loop's
   connection, input and output maps.  A `blocks.Block` with a kernel
-  gives its kernel's functions (their source and code) and the source of
-  every `blocks.jitable` helper; a linear block its matrices; any other
-  python-control block its update and output functions' code: bytecode,
-  constants, names, default values, closure cell values, the functions
-  and constants (numbers, strings, tuples, arrays) among the module-level
-  names it reads, and the source of its module;
+  gives its kernel's functions, a linear block its matrices, any other
+  python-control block its update and output functions, each by its
+  identity (`blocks.identity`: code, closure, defaults and the globals
+  it reads, followed through the user's own modules);
 * the run: time points, set-point, initial state (the initial estimates
   included), every option of `simulate` (solver, tolerances, step budget,
-  state bounds), and which simulation path runs it (`tasks.simulation_path`);
-* the measure: its qualified name, its code and the source of its module
-  (and, for a callable object, its attributes);
+  state bounds), and which route runs it, path and solver
+  (`tasks.simulation_route`);
+* the measure: its qualified name, its identity by the same rules (a
+  callable object by its class, whose methods are followed, and its
+  attributes; a bound method by its function and instance; a
+  ``functools.partial`` by its function and arguments) and the version
+  the sweep declares for it (``measure_version``);
 * the toolbox's own source (``blocks/*.py``, ``systems/**/*.py``: its
   version number stays fixed while the source changes), the versions of
   Python, python-control, numpy and scipy.
 
-Module-level lists, dicts and other mutable objects that a function reads
-are left out (they are caches and counters more often than settings): a
-value that decides a result belongs in a block's ``params`` or
-``construction``.  A closure cell, parameter or attribute holding an
-object that none of the rules above describes (no ``__dict__``, not a
-number, array, container, function or class) cannot be part of a key:
+Values compare as data here (``30`` and ``30.0`` alike, lists as
+arrays), mappings by sorted items, objects by their class and
+attributes.  Module-level lists, dicts, sets and instances of installed
+packages' classes that a function reads are named by their type only
+(they are caches, counters and loggers more often than settings; an
+instance of a class of the user's, or a ``types.SimpleNamespace``, is
+followed): a value that decides a
+result belongs in a block's ``params`` or ``construction``, or in a
+constant (number, string, tuple, array), or the measure's declared
+version.  A closure cell, parameter or attribute holding an object that
+none of the rules describes (no ``__dict__``, not a number, array,
+container, function or class) cannot be part of a key:
 `FingerprintError` says which, and a sweep without a store still runs.
 """
 
 import functools
 import hashlib
 import importlib.metadata
-import inspect
 import json
 import sys
 import types
@@ -46,6 +53,7 @@ import numpy as np
 import scipy
 
 import blocks
+import blocks.identity
 
 __all__ = ['FingerprintError', 'canonical', 'digest', 'loop_fingerprint',
            'toolbox_source_hash', 'toolbox_version', 'run_keys']
@@ -66,24 +74,6 @@ def digest(data):
     return hashlib.sha256(data).hexdigest()
 
 
-@functools.cache
-def _file_digest(path, mtime_ns, size):
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _module_source(module_name):
-    """Digest of a module's source file, or None (built in, a notebook)."""
-    module = sys.modules.get(module_name)
-    path = getattr(module, '__file__', None)
-    if not path or not path.endswith('.py'):
-        return None
-    try:
-        stat = Path(path).stat()
-    except OSError:
-        return None
-    return _file_digest(path, stat.st_mtime_ns, stat.st_size)
-
-
 def _number(value):
     value = float(value)
     return ['f', value.hex()]
@@ -93,7 +83,7 @@ def _array(value, where):
     array = np.asarray(value)
     if array.dtype == object:
         return ['seq', [canonical(item, f'{where}[{k}]')
-                        for k, item in enumerate(array.ravel())],
+                        for k, item in enumerate(array.ravel().tolist())],
                 list(array.shape)]
     if array.dtype.kind in 'biuf':
         array = array.astype(bool if array.dtype.kind == 'b' else float)
@@ -107,131 +97,81 @@ def _array(value, where):
             hashlib.sha256(data).hexdigest()]
 
 
-def _class(cls):
-    return ['class', cls.__module__, cls.__qualname__,
-            _module_source(cls.__module__)]
-
-
-def _code(code):
-    consts = [_code(c) if isinstance(c, types.CodeType)
-              else canonical(c, f'constant of {code.co_name}')
-              for c in code.co_consts]
-    return ['code', code.co_name, hashlib.sha256(code.co_code).hexdigest(),
-            consts, list(code.co_names), list(code.co_varnames),
-            list(code.co_freevars), code.co_argcount,
-            code.co_kwonlyargcount, code.co_flags]
-
-
-def _read_names(code):
-    names = set(code.co_names)
-    for const in code.co_consts:
-        if isinstance(const, types.CodeType):
-            names |= _read_names(const)
-    return names
-
-
-_CONSTANTS = (type(None), bool, int, float, complex, str, bytes,
-              np.generic, np.ndarray, tuple, frozenset)
-
-
-def _global(value, where, seen):
-    """A module-level name a function reads (mutable objects left out)."""
-    if isinstance(value, types.FunctionType | types.ModuleType | type
-                  | types.BuiltinFunctionType | np.ufunc):
-        return canonical(value, where, seen)
-    if isinstance(value, _CONSTANTS):
+def _other(walk, value, where, read):
+    """What `blocks.identity` leaves to a record's rules (module notes)."""
+    mutable = ['mutable', type(value).__module__, type(value).__qualname__]
+    if not read:
+        return canonical(value, where, walk)
+    if isinstance(value, ct.InputOutputSystem | types.SimpleNamespace) or (
+            hasattr(value, '__dict__')
+            and blocks.identity.is_user_class(type(value))):
         try:
-            return canonical(value, where, seen)
+            return canonical(value, where, walk)
         except FingerprintError:
-            pass
-    return ['mutable', type(value).__qualname__]
+            return mutable
+    return mutable
 
 
-def _function(fn, where, seen):
-    where = f"{where} ({fn.__module__}.{fn.__qualname__})"
-    cells = []
-    for k, cell in enumerate(fn.__closure__ or ()):
-        try:
-            contents = cell.cell_contents
-        except ValueError:              # a cell not yet filled
-            cells.append(['empty'])
-            continue
-        name = fn.__code__.co_freevars[k]
-        cells.append(canonical(contents, f"{where}: closure cell {name!r}",
-                               seen))
-    names = sorted(_read_names(fn.__code__) & set(fn.__globals__))
-    return ['function', fn.__module__, fn.__qualname__, _code(fn.__code__),
-            canonical(fn.__defaults__, f'{where}: defaults', seen),
-            canonical(fn.__kwdefaults__, f'{where}: defaults', seen), cells,
-            [[name, _global(fn.__globals__[name], f'{where}: {name}', seen)]
-             for name in names],
-            _module_source(fn.__module__)]
+def _walk():
+    return blocks.identity.Walk(other=_other)
 
 
-def _source(fn):
-    try:
-        return inspect.getsource(fn)
-    except (OSError, TypeError):
-        return None
-
-
-def _kernel(kernel, where, seen):
-    functions = {role: [_source(fn), canonical(fn, f'{where} {role}', seen)]
+def _kernel(kernel, where, walk):
+    functions = {role: walk.function(fn, f'{where} kernel {role}')
                  for role, fn in sorted(kernel.functions.items())}
-    expansions = {name: [list(e.names), canonical(e.expand, where, seen)]
+    expansions = {name: [list(e.names), canonical(e.expand, where, walk)]
                   for name, e in sorted(kernel.expansions.items())}
     return ['kernel', list(kernel.params), bool(kernel.feedthrough),
-            functions, expansions, _jitable_sources()]
+            functions, expansions]
 
 
-def _jitable_sources():
-    helpers = sorted(blocks.kernel.JITABLE,
-                     key=lambda fn: (fn.__module__, fn.__qualname__))
-    return [[fn.__module__, fn.__qualname__, _source(fn)] for fn in helpers]
-
-
-def _declaration(declared, where, seen):
+def _declaration(declared, where, walk):
     return {
         'declared': declared.declared,
         'feedthrough': _array(declared.feedthrough, where),
-        'rules': {name: canonical(rule, f'{where} rule {name!r}', seen)
+        'rules': {name: canonical(rule, f'{where} rule {name!r}', walk)
                   for name, rule in sorted(declared.rules.items())},
-        'state_bounds': canonical(dict(declared.state_bounds), where, seen),
+        'state_bounds': canonical(dict(declared.state_bounds), where, walk),
         'shared': sorted(declared.shared),
-        'construction': canonical(dict(declared.construction), where, seen),
+        'construction': canonical(dict(declared.construction), where, walk),
         'kernel': (None if declared.kernel is None
-                   else _kernel(declared.kernel, where, seen)),
+                   else _kernel(declared.kernel, where, walk)),
         'kernel_params': list(declared.kernel_params),
         'causes': list(declared.causes)}
 
 
-def _system(sys_, seen):
+def _system(sys_, walk):
     """A python-control system: its signals, parameters and equations."""
     where = f"block '{sys_.name}'"
-    parts = {'class': _class(type(sys_)), 'name': sys_.name,
+    parts = {'class': walk.value(type(sys_), where), 'name': sys_.name,
              'inputs': list(sys_.input_labels),
              'outputs': list(sys_.output_labels),
              'states': list(sys_.state_labels),
-             'dt': canonical(sys_.dt, where),
-             'params': canonical(dict(sys_.params), f'{where} params', seen)}
+             'dt': canonical(sys_.dt, where, walk),
+             'params': canonical(dict(sys_.params), f'{where} params', walk)}
     if isinstance(sys_, ct.InterconnectedSystem):
         parts['maps'] = [_array(m, where) for m in (
             sys_.connect_map, sys_.input_map, sys_.output_map)]
-        parts['blocks'] = [_system(s, seen) for s in sys_.syslist]
+        parts['blocks'] = [_system(s, walk) for s in sys_.syslist]
         return parts
     declared = blocks.declaration(sys_)
-    parts['declaration'] = _declaration(declared, where, seen)
+    parts['declaration'] = _declaration(declared, where, walk)
     if isinstance(sys_, ct.StateSpace):
         parts['matrices'] = [_array(m, where)
                              for m in (sys_.A, sys_.B, sys_.C, sys_.D)]
     elif declared.kernel is None:        # a kernel Block's functions wrap it
         parts['functions'] = [
-            canonical(fn, f'{where} {role}', seen) for role, fn in
+            canonical(fn, f'{where} {role}', walk) for role, fn in
             (('update', sys_.updfcn), ('output', sys_.outfcn))]
     return parts
 
 
-def canonical(value, where='value', seen=None):
+_CODE_KINDS = (types.FunctionType, types.MethodType, functools.partial,
+               types.ModuleType, type, types.BuiltinFunctionType, np.ufunc,
+               staticmethod, classmethod, property)
+
+
+def canonical(value, where='value', walk=None):
     """A JSON structure that is equal for values that run alike.
 
     Numbers compare by value (``30`` and ``30.0`` alike, floats exactly),
@@ -245,7 +185,7 @@ def canonical(value, where='value', seen=None):
         For a value none of the rules describes; the message says where
         it is (`where`).
     """
-    seen = set() if seen is None else seen
+    walk = _walk() if walk is None else walk
     if value is None or isinstance(value, bool | str):
         return value
     if isinstance(value, int | float | np.integer | np.floating):
@@ -260,45 +200,39 @@ def canonical(value, where='value', seen=None):
         return ['b', hashlib.sha256(value).hexdigest()]
     if isinstance(value, np.ndarray):
         return _array(value, where)
-    if isinstance(value, types.ModuleType):
-        return ['module', value.__name__]
-    if isinstance(value, type):
-        return _class(value)
-    if isinstance(value, types.BuiltinFunctionType | np.ufunc):
-        return ['builtin', getattr(value, '__module__', None),
-                getattr(value, '__qualname__', value.__name__)]
-    if id(value) in seen:                 # a cycle: named, not repeated
+    if isinstance(value, _CODE_KINDS) or isinstance(
+            getattr(value, 'py_func', None), types.FunctionType):
+        return walk.value(value, where)
+    if isinstance(value, ct.InputOutputSystem):
+        return _system(value, walk)
+    if id(value) in walk.visiting:        # a cycle: named, not repeated
         return ['cycle', type(value).__qualname__]
-    seen = seen | {id(value)}
+    walk.visiting.add(id(value))
+    try:
+        return _container(value, where, walk)
+    finally:
+        walk.visiting.discard(id(value))
+
+
+def _container(value, where, walk):
     if isinstance(value, list | tuple):
         try:
             return _array(np.asarray(value, dtype=float), where)
         except (TypeError, ValueError):
-            return ['seq', [canonical(item, f'{where}[{k}]', seen)
+            return ['seq', [canonical(item, f'{where}[{k}]', walk)
                             for k, item in enumerate(value)]]
     if isinstance(value, dict):
         return ['d', sorted(
-            ([canonical(k, where, seen),
-              canonical(item, f'{where}[{k!r}]', seen)]
+            ([canonical(k, where, walk),
+              canonical(item, f'{where}[{k!r}]', walk)]
              for k, item in value.items()), key=json.dumps)]
     if isinstance(value, set | frozenset):
-        return ['set', sorted((canonical(item, where, seen)
+        return ['set', sorted((canonical(item, where, walk)
                                for item in value), key=json.dumps)]
-    if isinstance(value, types.FunctionType):
-        return _function(value, where, seen)
-    if isinstance(value, types.MethodType):
-        return ['method', canonical(value.__func__, where, seen),
-                canonical(value.__self__, where, seen)]
-    if isinstance(value, functools.partial):
-        return ['partial', canonical(value.func, where, seen),
-                canonical(value.args, where, seen),
-                canonical(value.keywords, where, seen)]
-    if isinstance(value, ct.InputOutputSystem):
-        return _system(value, seen)
     state = getattr(value, '__dict__', None)
     if isinstance(state, dict):
-        return ['object', _class(type(value)),
-                canonical(dict(state), f'{where} attributes', seen)]
+        return ['object', walk.value(type(value), where),
+                canonical(dict(state), f'{where} attributes', walk)]
     raise FingerprintError(
         f"{where}: a {type(value).__module__}.{type(value).__qualname__} "
         "cannot be part of a record's key (not a number, array, container, "
@@ -309,7 +243,7 @@ def canonical(value, where='value', seen=None):
 
 def loop_fingerprint(loop):
     """The digest of a loop's blocks, equations and connections."""
-    return digest(_system(loop, set()))
+    return digest(_system(loop, _walk()))
 
 
 @functools.cache

@@ -6,6 +6,8 @@ systems.initial_state(loop, estimates))`` starts where ``simulate(loop,
 timepts, v, estimates=estimates)`` does.
 """
 
+from collections.abc import Mapping
+
 import control as ct
 import numpy as np
 
@@ -15,7 +17,8 @@ from blocks.checks import check_finite, check_nonzero
 from .errors import UnknownNameError
 from .parameters import NOMINAL_ESTIMATES
 
-__all__ = ['initial_state', 'takes_estimates', 'ESTIMATE_KEYS']
+__all__ = ['initial_state', 'takes_estimates', 'estimates_dict',
+           'ESTIMATE_KEYS']
 
 #: Keys of the initial estimates, in the order of the law's states.
 ESTIMATE_KEYS = ('a1', 'a2', 'b0', 'p')
@@ -51,9 +54,22 @@ def _by_label(loop, initial_state):
             for label, value in initial_state.items()}
 
 
+def estimates_dict(estimates):
+    """`estimates` as a dict (None: empty), or a TypeError naming it."""
+    if estimates is None:
+        return {}
+    if not isinstance(estimates, Mapping):
+        raise TypeError(
+            f"estimates must be a dict of initial estimates by name (keys "
+            f"{', '.join(ESTIMATE_KEYS)}, e.g. {{'a1': 0.14, 'a2': 17.8, "
+            f"'b0': 7.8}}), got {type(estimates).__name__} "
+            f"{estimates!r:.60}")
+    return dict(estimates)
+
+
 def _estimates(loop, estimates):
     """The initial estimates, checked, with p = 1/b0 unless given."""
-    estimates = dict(estimates or {})
+    estimates = estimates_dict(estimates)
     unknown = sorted(set(estimates) - set(ESTIMATE_KEYS))
     if unknown:
         raise UnknownNameError('estimate', unknown, ESTIMATE_KEYS)
@@ -101,9 +117,10 @@ def initial_state(loop, estimates=None, initial_state=None):
         For a value that is not finite, ``b0 == 0`` without ``p``, or
         estimates given to a loop without an adaptive law.
     TypeError
-        For a value that is not a real number, or an `initial_state` that
-        is not a dict.
+        For a value that is not a real number, or `estimates` or
+        `initial_state` that is not a dict.
     """
+    estimates = estimates_dict(estimates)
     given = _by_label(loop, initial_state)
     x0 = np.zeros(loop.nstates)
     for label, value in given.items():

@@ -17,6 +17,18 @@ feedback, ``s = -L s``, so ``ct.margin(L)``, ``ct.nyquist_plot(L)`` and
 series.  Blocks that only observe the loop (outputs nothing in it reads:
 the adaptive loop's monitor) are left out: they change nothing in its
 dynamics, and a pure integral such as the monitor's has no rest value.
+
+An adaptive loop has two linearizations at rest.  By default its four
+estimates are states like any other: their update law integrates the
+tracking errors, so they are integrators at s = 0 (and ``ct.step_info``
+of ``linearize_loop(...)['theta', 'v']`` finds no final value: nan and
+inf).  With ``hold_estimates=True`` they are held at their rest values,
+as constants of the law: the linear loop of a controller with those
+parameters fixed, which is what a linear design would have, and which
+``ct.step_info`` measures.  Either describes small deviations from rest
+only; neither promises anything about a set-point move of the nonlinear
+loop, during which the estimates move and the arm crosses the gravity
+curve.
 """
 
 from typing import NamedTuple
@@ -117,9 +129,7 @@ def rest_point(loop, theta0=0.0, *, estimates=None, params=None):
     x = np.array([start[label] for label in system.state_labels])
     # The estimates: the states of the block whose states they are (the
     # adaptive law), as systems.simulate finds them.
-    held = {f'{block.name}_{state}' for block in system.syslist
-            if list(block.state_labels) == list(blocks.ESTIMATE_SIGNALS)
-            for state in block.state_labels}
+    held = _estimate_states(system)
     free = np.array([label not in held for label in system.state_labels],
                     dtype=bool)
 
@@ -147,13 +157,39 @@ def rest_point(loop, theta0=0.0, *, estimates=None, params=None):
     return RestPoint(system, x.copy(), float(theta0))
 
 
-def linearize_loop(loop, theta0=0.0, *, estimates=None, params=None):
+def _estimate_states(system):
+    """Labels of the adaptive law's estimate states in `system`."""
+    return {f'{block.name}_{state}' for block in system.syslist
+            if list(block.state_labels) == list(blocks.ESTIMATE_SIGNALS)
+            for state in block.state_labels}
+
+
+def _without_states(sys, drop, name):
+    """`sys` with the states `drop` removed (held at their rest value)."""
+    keep = [j for j, label in enumerate(sys.state_labels)
+            if label not in drop]
+    return ct.ss(sys.A[np.ix_(keep, keep)], sys.B[keep], sys.C[:, keep],
+                 sys.D, inputs=sys.input_labels, outputs=sys.output_labels,
+                 states=[sys.state_labels[j] for j in keep], name=name)
+
+
+def linearize_loop(loop, theta0=0.0, *, estimates=None, params=None,
+                   hold_estimates=False):
     """The closed loop linearized at rest at `theta0`.
 
     Parameters
     ----------
     loop, theta0, estimates, params
         As for `rest_point`.
+    hold_estimates : bool, optional
+        False (default): the linearization of the whole loop, the adaptive
+        law's estimates among its states; they are integrators at s = 0
+        (poles at 0), so the set-point has no steady-state response and
+        ``ct.step_info`` gives nan and inf.  True: the estimates held at
+        their rest values (the law with fixed parameters) and left out of
+        the states; the outputs that are the estimates then stay at 0
+        (zero rows of ``C``).  Loops without an adaptive law are the same
+        either way.
 
     Returns
     -------
@@ -161,15 +197,23 @@ def linearize_loop(loop, theta0=0.0, *, estimates=None, params=None):
         Input ``v``, the loop's outputs (those of its acting blocks) and
         states by name (``ct.linearize(..., copy_names=True)``), so that
         ``sys['theta', 'v']`` is the linear response of the angle to the
-        set-point, for ``ct.step_info`` or ``ct.bode_plot``.
+        set-point, for ``ct.step_info`` or ``ct.bode_plot``.  It describes
+        small deviations from rest, not a set-point move of the nonlinear
+        loop (see the module's docstring).
     """
     rest = rest_point(loop, theta0, estimates=estimates, params=params)
-    return ct.linearize(rest.system, rest.states, [rest.v],
-                        params=dict(params or {}), copy_names=True,
-                        name=f'{loop.name}_linearized')
+    name = f'{loop.name}_linearized'
+    linear = ct.linearize(rest.system, rest.states, [rest.v],
+                          params=dict(params or {}), copy_names=True,
+                          name=name)
+    if not hold_estimates:
+        return linear
+    return _without_states(linear, _estimate_states(rest.system),
+                           f'{name}_estimates_held')
 
 
-def loop_gain(loop, at='i_ref', theta0=0.0, *, estimates=None, params=None):
+def loop_gain(loop, at='i_ref', theta0=0.0, *, estimates=None, params=None,
+              hold_estimates=False):
     """The loop gain at a named signal, at rest at `theta0`.
 
     The loop is cut at `at`: every block that reads it reads an injected
@@ -192,12 +236,29 @@ def loop_gain(loop, at='i_ref', theta0=0.0, *, estimates=None, params=None):
         block of the loop outputs and others read.
     theta0, estimates, params
         As for `rest_point`.
+    hold_estimates : bool, optional
+        False (default): the estimates are states of the loop gain where
+        the cut signal's return depends on them (at ``theta0 = 1`` with
+        the nominal model, for instance, where their integrators lower the
+        gain margin).  True: they are held at their rest values, the loop
+        gain of the law with fixed parameters (see `linearize_loop`).
 
     Returns
     -------
     StateSpace
         SISO, input and output both named `at`, states named as in the
-        loop.
+        loop.  States off the loop are dropped (the reference model's),
+        and so are states the return does not see at this rest point (no
+        path of nonzero entries of ``A`` from them to ``C``): dropping
+        them leaves the transfer function exactly as it is.  At
+        ``theta0 = 0`` the adaptive law's estimates are such states (its
+        output does not depend on them to first order there).  Kept,
+        they would put a factor ``s**4`` into the numerator and the
+        denominator of the transfer function that ``ct.margin`` makes
+        of ``L``, which evaluates to 0/0 at ``w = 0`` where it looks
+        for phase crossovers (``stability_margins`` in
+        ``control/margins.py``): the margins come out right, but numpy
+        warns "invalid value encountered in less_equal".
 
     Raises
     ------
@@ -248,12 +309,33 @@ def loop_gain(loop, at='i_ref', theta0=0.0, *, estimates=None, params=None):
     on_loop = _on_loop(parts, parts[k], readers)
     kept = {f'{block.name}_{state}' for block in parts
             if block.name in on_loop for state in block.state_labels}
+    if hold_estimates:
+        kept -= _estimate_states(rest.system)
     keep = [j for j, label in enumerate(linear.state_labels)
             if label in kept]
+    keep = [keep[j] for j in _seen(G.A[np.ix_(keep, keep)], G.C[:, keep])]
     return ct.ss(G.A[np.ix_(keep, keep)], G.B[keep], -G.C[:, keep], -G.D,
                  inputs=[at], outputs=[at],
                  states=[linear.state_labels[j] for j in keep],
                  name=f'loop_gain_{at}_{loop.name}')
+
+
+def _seen(A, C):
+    """Indices of the states that the output sees through nonzero entries.
+
+    A state is seen if the output reads it (a nonzero entry of ``C``) or
+    a seen state's derivative does (a nonzero entry of ``A``); the others
+    never reach the output, whatever their values.
+    """
+    seen = set(np.flatnonzero(np.any(C != 0, axis=0)))
+    todo = list(seen)
+    while todo:
+        row = todo.pop()
+        for j in np.flatnonzero(A[row] != 0):
+            if j not in seen:
+                seen.add(j)
+                todo.append(j)
+    return sorted(int(j) for j in seen)
 
 
 def _on_loop(parts, producer, readers):

@@ -98,4 +98,7 @@ def plot_lyapunov(responses, *, scale='linear'):
     residual.axhline(0, color='k', linewidth=0.6)
     _finish(residual, 'identity residual\n$V_2(t) - V_2(0)$ + dissipated',
             first)
+    # A margin before t = 0, so that a rise marked there is whole.
+    t = np.asarray(first.time)
+    residual.set_xlim(t[0] - 0.015 * (t[-1] - t[0]), t[-1])
     return fig

@@ -7,7 +7,7 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 __all__ = ['metrics', 'split_moves', 'move_metrics', 'lyapunov_rises',
-           'Rise', 'SETTLING_BAND', 'RISE_FLOOR']
+           'identity_residual', 'Rise', 'SETTLING_BAND', 'RISE_FLOOR']
 
 #: Settling band, as a fraction of the size of the last set-point move.
 SETTLING_BAND = 0.02
@@ -139,8 +139,52 @@ def split_moves(resp):
 
 
 def move_metrics(resp):
-    """`metrics` of each set-point move of a response (see `split_moves`)."""
+    """`metrics` of each set-point move of a response (see `split_moves`).
+
+    `metrics` gives the settling time and overshoot of a response's last
+    move; this list has them for every move, in order (the other keys
+    are those of each move's piece of the record).
+    """
     return [metrics(piece) for piece in split_moves(resp)]
+
+
+def identity_residual(resp, relative=True):
+    """How far the design's Lyapunov identity is off.
+
+    With an ideal current ``V2(t) - V2(0) + integral of (c1 z1^2 + c2
+    z2^2 + |eps|^2/d1)`` vanishes (docs/derivation.md); the monitor
+    outputs V2 (``V``) and the integral (``dissipated``).
+
+    Parameters
+    ----------
+    resp : TimeResponseData
+        A response of an adaptive loop with its monitor.
+    relative : bool, optional
+        True (default): relative to V2(0); False: as it is.
+
+    Returns
+    -------
+    float
+        ``max |V(t) + dissipated(t) - V(0)|`` over the record (divided by
+        ``V(0)`` if `relative`): the solver's accuracy with an ideal
+        current, the current loop's effect with the motor and PI loop.
+
+    Raises
+    ------
+    ValueError
+        For `relative` when V2(0) is 0 (estimates that start at the true
+        values, no initial error): there is nothing to be relative to.
+    """
+    V = np.asarray(resp.outputs['V'])
+    largest = float(np.max(np.abs(V + np.asarray(resp.outputs['dissipated'])
+                                  - V[0])))
+    if not relative:
+        return largest
+    if not V[0] > 0:
+        raise ValueError(f"V2(0) is {V[0]!r}, nothing to be relative to "
+                         "(estimates at the true values and no initial "
+                         "error): use relative=False")
+    return largest / float(V[0])
 
 
 #: Default floor of `lyapunov_rises`, relative to the largest ``|V|``:

@@ -6,11 +6,13 @@ the same loop with an ideal current and the PID baseline, and resolves
 the largest set-point step on a fine grid (`resolve_step`: the voltage's
 decay there lasts a millisecond or two, which the 5 ms samples do not
 show).  `metrics_table` is the table the ``interlaced`` command prints,
-`write_response_csv` writes a response as CSV.  The command line, the
+`write_response_csv` writes a response as CSV, with its units in a side
+file.  The command line, the
 notebooks and the tests use these.
 """
 
 import csv
+import pathlib
 import time
 from typing import NamedTuple
 
@@ -25,6 +27,7 @@ from .simulation import simulate
 
 __all__ = ['run_paper_scenario', 'initial_estimates', 'metrics_table',
            'resolve_step', 'largest_step', 'write_response_csv',
+           'units_path', 'CSV_COLUMNS',
            'PaperRuns', 'StepDetail', 'ESTIMATE_CHOICES', 'DETAIL_STEP',
            'DETAIL_WINDOW']
 
@@ -294,20 +297,68 @@ def metrics_table(responses):
     return '\n'.join(lines)
 
 
+#: The CSV files' columns: signal -> (heading, unit, meaning).  The
+#: monitor's Lyapunov function ``V`` is written as ``V2_lyapunov``, so
+#: that nobody reads it as a voltage beside ``u``; V2 sums squares of
+#: errors of different units (z1 in rad, z2 in A s, ...) and has none.
+CSV_COLUMNS = {
+    'time': ('time', 's', 'time'),
+    'v': ('v', 'rad', 'set-point'),
+    'theta': ('theta', 'rad', 'arm angle'),
+    'omega': ('omega', 'rad/s', 'arm speed'),
+    'yr': ('yr', 'rad', 'reference trajectory (eq. 16)'),
+    'yr_dot': ('yr_dot', 'rad/s', 'its first derivative'),
+    'yr_ddot': ('yr_ddot', 'rad/s^2', 'its second derivative'),
+    'i_ref': ('i_ref', 'A', 'current command (the paper\'s u_c)'),
+    'i': ('i', 'A', 'armature current'),
+    'u': ('u', 'V', 'motor input voltage'),
+    'a1_hat': ('a1_hat', '1/s', 'estimate of a1 (viscous friction)'),
+    'a2_hat': ('a2_hat', '1/s^2', 'estimate of a2 (gravity)'),
+    'b0_hat': ('b0_hat', 'rad/(A s^2)', 'estimate of b0'),
+    'p_hat': ('p_hat', 'A s^2/rad', 'estimate of p = 1/b0'),
+    'eps1': ('eps1', 'rad', 'observer error of x1 = theta (eq. 2)'),
+    'eps2': ('eps2', 'rad/s', 'observer error of x2 = omega + a1*theta'),
+    'z1': ('z1', 'rad', 'tracking error theta - yr'),
+    'z2': ('z2', 'A s', 'second error coordinate v02 - alpha1'),
+    'V': ('V2_lyapunov', '', 'Lyapunov function V2 (eq. 5; a sum of '
+          'squares of errors of different units, no unit)'),
+    'dissipation_rate': ('dissipation_rate', '1/s',
+                         'V2 per second: c1*z1^2 + c2*z2^2 + |eps|^2/d1, '
+                         'the decrease of V2 with an ideal current'),
+    'dissipated': ('dissipated', '', 'integral of the dissipation rate '
+                   '(as V2, no unit)'),
+}
+
+
+def units_path(path):
+    """The side file of `write_response_csv` for the CSV file `path`."""
+    path = pathlib.Path(path)
+    return path.with_name(f'{path.stem}.units.csv')
+
+
 def write_response_csv(resp, path):
     """Write a response as CSV: time, the inputs, then the outputs.
+
+    The file has one heading row and numbers only, so that
+    ``pandas.read_csv`` and ``numpy.genfromtxt(..., names=True)`` read it
+    as it is.  Headings are the signal names, but for the Lyapunov
+    function ``V``, written as ``V2_lyapunov`` (`CSV_COLUMNS`).  The
+    units go to a side file, ``<stem>.units.csv`` (`units_path`), with
+    the columns ``column, unit, meaning``, one row per column of the
+    data file; a signal `CSV_COLUMNS` does not know has an empty unit
+    and the meaning "no unit declared".
 
     Parameters
     ----------
     resp : TimeResponseData
         A response of `systems.simulate` (or any with labelled signals).
     path : path-like
-        The file to write (overwritten).
+        The file to write (overwritten); the side file beside it too.
 
     Returns
     -------
     list of str
-        The column headings: ``time``, the input and the output labels.
+        The column headings: ``time``, the input and the output headings.
     """
     t = np.asarray(resp.time)
     columns = {'time': t}
@@ -321,10 +372,22 @@ def write_response_csv(resp, path):
                              "output of the response: its CSV columns "
                              "would share a heading")
         columns[label] = row
+    described = [CSV_COLUMNS.get(label, (label, '', 'no unit declared'))
+                 for label in columns]
+    headings = [heading for heading, _, _ in described]
+    twice = sorted({h for h in headings if headings.count(h) > 1})
+    if twice:
+        raise ValueError(f"the response's signals {list(columns)} would "
+                         f"give two CSV columns the heading {twice[0]!r} "
+                         f"(see systems.paper.CSV_COLUMNS)")
     with open(path, 'w', newline='') as file:
         writer = csv.writer(file)
-        writer.writerow(columns)
+        writer.writerow(headings)
         writer.writerows(zip(*(map(repr, map(float, column))
                                for column in columns.values()),
                              strict=True))
-    return list(columns)
+    with open(units_path(path), 'w', newline='') as file:
+        writer = csv.writer(file)
+        writer.writerow(['column', 'unit', 'meaning'])
+        writer.writerows(described)
+    return headings

@@ -2,8 +2,10 @@
 
 The plant is a brushed-DC-motor-driven single-link arm with a payload
 whose values recur in the literature on electrically driven single-link
-robots (Dawson and co-workers), as collected in
-``shared/notes/parameters.md``.  The seed paper gives no numbers.
+robots (Dawson and co-workers): `NOMINAL_PHYSICAL` lists them, and
+`plant_parameters` maps them to the parameters ``a1..a5, b0`` of the
+plant's equations (11) and of the motor (``docs/derivation.md``).  The
+seed paper gives no numbers.
 """
 
 import math

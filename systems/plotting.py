@@ -7,7 +7,8 @@ every figure has the same time axis, styles and messages.
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ['signal', 'figure', 'finish', 'setpoint', 'colors', 'TIME_LABEL',
+__all__ = ['signal', 'figure', 'finish', 'setpoint', 'colors',
+           'legend_above', 'TIME_LABEL',
            'SETPOINT_STYLE', 'REFERENCE_STYLE', 'TRUE_STYLE']
 
 TIME_LABEL = 'time $t$ [s]'
@@ -55,3 +56,10 @@ def setpoint(ax, resp, label='set-point $v$'):
 def colors():
     """matplotlib's colour cycle."""
     return plt.rcParams['axes.prop_cycle'].by_key()['color']
+
+
+def legend_above(ax, handles=None):
+    """A legend over the axes, outside them: it hides no curve."""
+    ax.legend(handles=handles, loc='lower left', fontsize='small',
+              bbox_to_anchor=(0, 1.01, 1, 0.1), mode='expand', ncols=2,
+              borderaxespad=0, frameon=False)

@@ -8,20 +8,14 @@ hand.  `simulate_batch` does the same for many parameter variants
 integrated together.
 """
 
-import control as ct
 import numpy as np
 
 from . import fast, paths
 from .errors import SimulationError
-from .guard import (
-    DivergenceGuard,
-    control_failure,
-    likely_causes,
-    solver_failure,
-    with_causes,
-)
+from .guard import DivergenceGuard, likely_causes, with_causes
 from .initial import initial_state as _initial_state
 from .initial import takes_estimates
+from .routes import check_tolerances
 from .validation import (
     check_count,
     check_loop,
@@ -33,15 +27,13 @@ from .validation import (
 
 __all__ = ['simulate', 'simulate_batch', 'CheckedRun', 'validate_params',
            'validate_variants', 'takes_estimates', 'DEFAULT_SOLVER',
-           'DEFAULT_TOLERANCES', 'CVODE_OPTIONS']
+           'DEFAULT_TOLERANCES']
 
-#: The default solver: None picks CVODE (BDF) on the compiled path and
-#: LSODA on the others (see `systems.paths`); both cope with the stiff
-#: motor (its 5 ms armature time constant and the 1 ms current loop).
+#: The default solver: None picks CVODE (BDF) on the compiled path (or,
+#: without SUNDIALS, odeint's LSODA there) and LSODA on the others (see
+#: `systems.paths`); all cope with the stiff motor (its 5 ms armature
+#: time constant and the 1 ms current loop).
 DEFAULT_SOLVER = None
-
-#: Options of `solve_ivp_kwargs` that the compiled path (CVODE) takes.
-CVODE_OPTIONS = ('rtol', 'atol', 'max_step', 'first_step')
 
 #: Tight enough for the Lyapunov identity to hold to about 1e-6.
 DEFAULT_TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
@@ -67,7 +59,10 @@ class CheckedRun:
     budget : int or None
         The step budget (None: the default rule).
     kwargs : dict
-        solve_ivp's options, `DEFAULT_TOLERANCES` unless given.
+        solve_ivp's options, `DEFAULT_TOLERANCES` unless given; the
+        tolerances and step sizes checked (`systems.routes.
+        check_tolerances`), each route checking the rest
+        (`systems.routes.Solver.check_options`).
     """
 
     def __init__(self, loop, timepts, v, estimates, initial_state,
@@ -81,6 +76,7 @@ class CheckedRun:
             raise TypeError(f"solve_ivp_kwargs must be a dict of solve_ivp "
                             f"options, got {solve_ivp_kwargs!r:.60}")
         self.kwargs = {**DEFAULT_TOLERANCES, **(solve_ivp_kwargs or {})}
+        check_tolerances(self.kwargs, self.loop.nstates, per_state=True)
         self.new_guard()            # the initial state within its bounds
 
     def new_guard(self):
@@ -139,16 +135,21 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
         ones (see `systems.guard`).
     solve_ivp_method : str, optional
         The solver.  By default CVODE (variable-order BDF, SUNDIALS) on the
-        compiled path, where every block of the loop has a kernel, and
-        LSODA (`scipy.integrate.solve_ivp`) on the other paths; both cope
-        with the stiff motor.  ``'CVODE'`` insists on the compiled path; a
-        `solve_ivp` method (``'LSODA'``, ``'BDF'``, ``'RK45'``, ...) runs
-        the numpy fast path with it (see `systems.paths`).
+        compiled path, where every block of the loop has a kernel (where
+        SUNDIALS is missing, ODEPACK's LSODA through
+        `scipy.integrate.odeint`, with a warning once per process), and
+        LSODA (`scipy.integrate.solve_ivp`) on the other paths; all cope
+        with the stiff motor.  ``'CVODE'`` or ``'odeint'`` insist on that
+        compiled route; a `solve_ivp` method (``'LSODA'``, ``'BDF'``,
+        ``'RK45'``, ...) runs the numpy fast path with it (see
+        `systems.paths`, `systems.routes`).
     solve_ivp_kwargs : dict, optional
         Options of the solver, `DEFAULT_TOLERANCES` unless given: any of
-        `scipy.integrate.solve_ivp`'s, or on the compiled path
-        `CVODE_OPTIONS` (``rtol``, scalar ``atol``, ``max_step``,
-        ``first_step``).
+        `scipy.integrate.solve_ivp`'s, or on the compiled path ``rtol``,
+        scalar ``atol``, ``max_step``, ``first_step``.  ``rtol`` and
+        ``atol`` must be positive (``atol`` may be one value per state
+        off the compiled path), ``max_step`` and ``first_step`` positive;
+        anything else is refused before the run, naming the option.
     path : {'auto', 'compiled', 'numpy', 'python-control'}, optional
         'auto' takes the fastest path that applies: the compiled path
         (`systems.compiled`, the default solver), else the numpy fast path
@@ -194,105 +195,16 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     params = dict(params or {})
     validate_params(loop, params)
     route = paths.choose(loop, solve_ivp_method, path)
-    resp = _response(route, run, params)
+    options = route.solver.check_options(run.kwargs, loop.nstates)
+    resp = _response(route, run, params, options)
     _check_finite_outputs(loop, resp)
     return resp
 
 
-def _response(route, run, params):
-    """The response of one checked run on its route's path."""
-    if route.path == 'numpy':       # it probes the declared feedthrough
-        return _fast_response(route.runner, run, params, route.method)
-    fast.probe_feedthrough(run.loop, run.x0, params, run.timepts[0])
-    if route.path == 'compiled':
-        return _kernel_response(route.runner, run, params)
-    return _control_response(run, params, route.method)
-
-
-def _cvode_options(kwargs):
-    """CVODE's options from solve_ivp_kwargs; others refused by name."""
-    refused = sorted(set(kwargs) - set(CVODE_OPTIONS))
-    if refused:
-        raise ValueError(
-            f"solver options {refused} are not available on the compiled "
-            f"path (CVODE takes {', '.join(CVODE_OPTIONS)}); give a "
-            "solve_ivp method (e.g. solve_ivp_method='LSODA') or "
-            "path='numpy' to use them")
-    options = {}
-    for name in CVODE_OPTIONS:
-        value = kwargs.get(name, 0.0)
-        if np.ndim(value) != 0 or not np.isfinite(value) or value < 0:
-            raise ValueError(f"solve_ivp_kwargs[{name!r}] must be a "
-                             f"nonnegative finite number on the compiled "
-                             f"path, got {value!r}")
-        options[name] = float(value)
-    if options['rtol'] <= 0:
-        raise ValueError("solve_ivp_kwargs['rtol'] must be positive")
-    return options
-
-
-def _kernel_response(kernel_loop, run, params):
-    """The compiled path's response; its failures as typed errors.
-
-    The driver checks every step with the guard's bounds and stall rule
-    (`guard.stall_code`); the error is the one the guard raises on the
-    other paths.
-    """
-    guard = run.new_guard()
-    result = kernel_loop.run(
-        run.timepts, run.v, run.x0, kernel_loop.packed(params),
-        bounds=guard.bounds, budget=guard.budget,
-        **_cvode_options(run.kwargs))
-    guard.steps = result.steps      # what it judged, as the other paths'
-    detail = (f"; its right-hand side was not finite {result.not_finite} "
-              "times (a block divided by zero or returned inf or NaN)"
-              if result.not_finite else '')
-    if result.status in ('diverged', 'not finite'):
-        raise guard.divergence(result.t, result.state, result.value,
-                               result.steps, detail)
-    if result.status == 'stalled':
-        raise guard.stall(result.t, result.steps, detail)
-    if result.status != 'done':
-        raise solver_failure(run.loop, kernel_loop.failure(result))
-    return kernel_loop.response(result, run.v, params)
-
-
-def _fast_response(compiled, run, params, method):
-    """The fast path's response; a solver failure as SimulationError."""
-    try:
-        resp = compiled.simulate(
-            run.timepts, run.v, run.x0, params=params, t_eval=run.timepts,
-            solve_ivp_method=method, solve_ivp_kwargs=run.kwargs,
-            ignore_errors=True, step_check=run.new_guard())
-    except SimulationError as error:       # DivergenceError, algebraic loop
-        with_causes(error, run.loop, 'solver')
-        raise
-    if not resp.success:
-        raise solver_failure(run.loop, resp.message)
-    return resp
-
-
-def _control_response(run, params, method):
-    """python-control's response, the guard run as a solve_ivp event.
-
-    python-control raises a plain `RuntimeError` for a solver failure and
-    an algebraic loop alike: `guard.control_failure` tells them apart by
-    the loop's structure.
-    """
-    guard = run.new_guard()
-    kwargs = {**run.kwargs, 'events': fast.with_step_check(
-        guard, run.kwargs.get('events'))}
-    try:
-        return ct.input_output_response(
-            run.loop, run.timepts, run.v, run.x0, params=params,
-            t_eval=run.timepts, solve_ivp_method=method,
-            solve_ivp_kwargs=kwargs)
-    except RuntimeError as error:
-        if type(error) is not RuntimeError:     # the guard's, or a block's
-            raise
-        t, x = guard.last or (run.timepts[0], run.x0)
-        raise control_failure(run.loop, error, t, x, np.interp(
-            t, run.timepts, run.v), params) from error
+def _response(route, run, params, options):
+    """The response of one checked run on its route."""
+    return route.solver.run(route.runner, run, params, route.method,
+                            options)
 
 
 def simulate_batch(loop, timepts, v, variants, *, estimates=None,
@@ -328,7 +240,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
     batch_size : int, optional
         Variants per integration on the numpy fast path, a positive
         integer; by default its fixed batch size
-        (`systems.fast.CompiledLoop.simulate_batch`).
+        (`systems.fast.NumpyLoop.simulate_batch`).
     return_exceptions : bool, optional
         Put a failed variant's exception (`DivergenceError`,
         `SimulationError`, ...) in its place instead of raising the first.
@@ -357,6 +269,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         raise ValueError(f"solve_ivp options {refused} are not available "
                          "in a batch: use simulate")
     route = paths.choose(loop, solve_ivp_method, path)
+    options = route.solver.check_options(run.kwargs, loop.nstates)
     if route.path == 'numpy':
         results = route.runner.simulate_batch(
             run.timepts, run.v, run.x0, variants, t_eval=run.timepts,
@@ -370,7 +283,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         results = []
         for variant in variants:
             try:
-                resp = _response(route, run, variant)
+                resp = _response(route, run, variant, options)
                 _check_finite_outputs(loop, resp)
                 results.append(resp)
             except SimulationError as failure:

@@ -13,31 +13,54 @@ and ``claims`` (runs being computed: owner, host, pid and a heartbeat, so
 that two processes sweeping the same study do not compute a run twice,
 and a dead one's runs are taken over).
 
-The file is in WAL mode with ``synchronous=NORMAL``: readers
-(`load_records`) look while a study runs, and a commit costs tens of
-microseconds.  A committed record survives a killed process; after a
-power cut or an operating-system crash the last commits may be missing
-(never half of one): those runs are done again.  WAL needs every writer
-on the same machine: keep the store on a local disk (workers on other
-machines never touch it; the process that called `sweep` writes).
+While a sweep writes it the file is in WAL mode with
+``synchronous=NORMAL``: readers (`load_records`) look while a study
+runs, and a commit costs tens of microseconds.  A committed record
+survives a killed process; after a power cut or an operating-system
+crash the last commits may be missing (never half of one): those runs
+are done again.  WAL needs every writer on the same machine: keep the
+store on a local disk (workers on other machines never touch it; the
+process that called `sweep` writes).
+
+Nothing is written to a file before it is known to be a store, a new
+file or an empty one (`systems.storefile` looks read-only): another
+application's database is refused with its bytes as they were.  A file
+or folder that cannot be written, or has no write permission bit, gives
+a `StoreError` naming it before any run.  A finished study is readable
+from read-only media: the last connection to close a store (`Store.
+close`, when no other process has the file open) turns it back to a
+rollback journal, so that it needs nothing beside it; a store left in
+WAL mode without its ``-shm`` index in a read-only folder is read
+``immutable=1`` (`storefile.reader_uri`).  A failure to close a store
+after a sweep failed is attached to the sweep's error (`close_after`),
+never raised in its place.
 """
 
-import json
 import os
 import socket
 import sqlite3
 import threading
 import time
 import uuid
-from pathlib import Path
 from typing import NamedTuple
 
-__all__ = ['StoreError', 'Member', 'Result', 'Claim', 'Store',
-           'open_store', 'decode_result', 'BUSY_TIMEOUT', 'HEARTBEAT',
-           'STALE_AFTER']
+from . import storefile
+from .storefile import (
+    TABLES,
+    Member,
+    Result,
+    StoreError,
+    check_writable,
+    damaged,
+    decode_result,
+    dumps,
+    identify,
+    reader_uri,
+)
 
-_FORMAT, _SCHEMA = 'interlaced sweep store', '1'
-_SQLITE_HEADER = b'SQLite format 3\x00'
+__all__ = ['StoreError', 'Member', 'Result', 'Claim', 'Store',
+           'open_store', 'close_after', 'decode_result', 'BUSY_TIMEOUT',
+           'HEARTBEAT', 'STALE_AFTER']
 
 #: Seconds a connection waits for another process's transaction.
 BUSY_TIMEOUT = 60.0
@@ -50,102 +73,14 @@ HEARTBEAT = 5.0
 #: own machine a claim is stale as soon as its process is not running.
 STALE_AFTER = 60.0
 
-_TABLES = """
-BEGIN IMMEDIATE;
-CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS studies (name TEXT PRIMARY KEY,
-    id TEXT NOT NULL, created REAL NOT NULL, description TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS members (study TEXT NOT NULL,
-    position INTEGER NOT NULL, loop TEXT NOT NULL,
-    variant INTEGER NOT NULL, key TEXT NOT NULL, label TEXT,
-    factors TEXT NOT NULL, params TEXT NOT NULL,
-    PRIMARY KEY (study, position));
-CREATE TABLE IF NOT EXISTS records (key TEXT PRIMARY KEY,
-    ok INTEGER NOT NULL CHECK (ok IN (0, 1)), error TEXT, metrics TEXT,
-    path TEXT NOT NULL, seconds REAL, host TEXT, pid INTEGER,
-    finished REAL NOT NULL, version TEXT);
-CREATE TABLE IF NOT EXISTS claims (key TEXT PRIMARY KEY,
-    owner TEXT NOT NULL, host TEXT NOT NULL, pid INTEGER NOT NULL,
-    heartbeat REAL NOT NULL);
-INSERT OR IGNORE INTO meta VALUES ('format', '{format}');
-INSERT OR IGNORE INTO meta VALUES ('schema', '{schema}');
-COMMIT;
-"""
-
 #: Most keys in one SQL statement (SQLite's variable limit is higher).
 _BATCH = 500
 
 
-class StoreError(ValueError):
-    """A file that cannot serve as a sweep's store; the message says why."""
-
-
-class Member(NamedTuple):
-    """One run of a study: which loop and variant, under which key."""
-
-    loop: str
-    index: int
-    key: str
-    label: str
-    factors: dict
-    params: dict
-
-
-class Result(NamedTuple):
-    """What a run gave: its measure's value, or its simulation's error.
-
-    ``path`` is the simulation path that ran it, ``seconds`` its time.
-    """
-
-    ok: bool
-    error: str
-    metrics: object
-    path: str
-    seconds: float = None
-
-
-def _dumps(value):
-    return json.dumps(value, allow_nan=True, separators=(',', ':'))
-
-
-def _json_line(line):
-    """Whether a file's first line is a JSON object (a JSON-lines file)."""
-    try:
-        return isinstance(json.loads(line.decode('utf-8')), dict)
-    except (UnicodeDecodeError, ValueError):
-        return False
-
-
-def _kind(path):
-    """'new', 'sqlite', or a StoreError for a file that is no store."""
-    try:
-        with open(path, 'rb') as file:
-            first_line = file.readline(1 << 20)
-    except FileNotFoundError:
-        return 'new'
-    except OSError as error:             # a directory, say
-        raise StoreError(f"store '{path}' cannot be opened ({error})") \
-            from error
-    if first_line.startswith(_SQLITE_HEADER):
-        return 'sqlite'
-    if not first_line:
-        return 'new'                 # an empty file: SQLite makes it one
-    if _json_line(first_line):
-        raise StoreError(
-            f"'{path}' is a JSON-lines record file of the toolbox's former "
-            "sweep, not a store: its records lack what determines them "
-            "(time grid, set-point, solver, measure, ...) and cannot be "
-            "reused. Give sweep another path (a new SQLite store); the "
-            "old file stays as it is")
-    raise StoreError(f"'{path}' is not a sweep store (not an SQLite "
-                     "database): give sweep another path")
-
-
 def _connect(path, readonly=False):
     if readonly:
-        uri = f"{Path(path).resolve().as_uri()}?mode=ro"
-        return sqlite3.connect(uri, uri=True, timeout=BUSY_TIMEOUT,
-                               isolation_level=None)
+        return sqlite3.connect(reader_uri(path), uri=True,
+                               timeout=BUSY_TIMEOUT, isolation_level=None)
     connection = sqlite3.connect(path, timeout=BUSY_TIMEOUT,
                                  isolation_level=None)
     try:
@@ -161,14 +96,20 @@ def _connect(path, readonly=False):
 _SQLITE_BUSY, _SQLITE_LOCKED = 5, 6
 
 
+def _held(error):
+    """Whether an operational error says another connection holds the
+    file (by its result code; where Python gives none, before 3.11, any
+    operational error counts)."""
+    code = getattr(error, 'sqlite_errorcode', _SQLITE_BUSY) & 0xFF
+    return code in (_SQLITE_BUSY, _SQLITE_LOCKED)
+
+
 def _wal(connection):
     """Switch to WAL, waiting while another process holds the file.
 
     Turning a new file to WAL needs it alone, and SQLite answers "busy"
     at once, without its busy handler: two processes creating one store
-    at the same instant wait here in turn (up to `BUSY_TIMEOUT`).  By the
-    error's result code; where Python gives none (before 3.11), any
-    operational error is waited out until the timeout.
+    at the same instant wait here in turn (up to `BUSY_TIMEOUT`).
     """
     deadline = time.monotonic() + BUSY_TIMEOUT
     while True:
@@ -176,55 +117,64 @@ def _wal(connection):
             connection.execute('PRAGMA journal_mode=WAL')
             return
         except sqlite3.OperationalError as error:
-            code = getattr(error, 'sqlite_errorcode', _SQLITE_BUSY) & 0xFF
-            if code not in (_SQLITE_BUSY, _SQLITE_LOCKED) or \
-                    time.monotonic() > deadline:
+            if not _held(error) or time.monotonic() > deadline:
                 raise
             time.sleep(0.01)
 
 
-def damaged(path, error):
-    return StoreError(
-        f"'{path}' is a damaged SQLite file (SQLite says: {error}); it "
-        "cannot be read safely. Move it aside and give sweep a new store; "
-        f"the command-line 'sqlite3 {path} .recover' may rescue records")
+def _settle(connection):
+    """Back to a rollback journal, if no other connection has the file
+    open (else the last one to close does it): see the module notes."""
+    connection.execute('PRAGMA busy_timeout = 0')
+    try:
+        connection.execute('PRAGMA journal_mode=DELETE')
+    except sqlite3.OperationalError as error:
+        if not _held(error):
+            raise
+
+
+def _refused(path, error):
+    if isinstance(error, sqlite3.OperationalError):  # no such folder
+        return StoreError(f"store '{path}' cannot be opened or written "
+                          f"({error})")
+    return damaged(path, error)
 
 
 def open_store(path, readonly=False):
-    """A checked connection to an existing or new store."""
-    kind = _kind(path)
-    if readonly and kind == 'new':
+    """A checked connection to an existing or new store.
+
+    The file is looked at read-only first (`systems.storefile`): nothing
+    is written to, and no pragma set on, a file that is not a store.
+    """
+    found = storefile.kind(path)
+    if readonly and found == 'new':
         raise FileNotFoundError(f"no store at '{path}'")
+    if found == 'sqlite':
+        reader = None
+        try:
+            reader = _connect(path, readonly=True)
+            found = identify(reader, path)
+        except sqlite3.Error as error:
+            raise _refused(path, error) from error
+        finally:
+            if reader is not None and not (readonly and found == 'store'):
+                reader.close()
+        if readonly:
+            if found != 'store':
+                raise StoreError(f"'{path}' is an empty SQLite database, "
+                                 "not a sweep store: it holds no records")
+            return reader
+    check_writable(path)
     connection = None
     try:
-        connection = _connect(path, readonly)
-        check = connection.execute('PRAGMA quick_check').fetchone()[0]
-        if check != 'ok':
-            raise sqlite3.DatabaseError(check)
-        tables = {row[0] for row in connection.execute(
-            "SELECT name FROM sqlite_master WHERE type = 'table'")}
-        if not tables and not readonly:
-            connection.executescript(_TABLES.format(format=_FORMAT,
-                                                    schema=_SCHEMA))
-            tables = {'meta'}
-        meta = dict(connection.execute('SELECT name, value FROM meta')) \
-            if 'meta' in tables else {}
+        connection = _connect(path)
+        if connection.execute('SELECT COUNT(*) FROM sqlite_master'
+                              ).fetchone()[0] == 0:
+            connection.executescript(TABLES)
     except sqlite3.Error as error:
         if connection is not None:
             connection.close()
-        if isinstance(error, sqlite3.OperationalError):  # no such folder
-            raise StoreError(f"store '{path}' cannot be opened or written "
-                             f"({error})") from error
-        raise damaged(path, error) from error
-    if meta.get('format') != _FORMAT:
-        connection.close()
-        raise StoreError(f"'{path}' is an SQLite database of something "
-                         "else, not a sweep store: give sweep another path")
-    if meta.get('schema') != _SCHEMA:
-        connection.close()
-        raise StoreError(f"'{path}' is a sweep store of schema "
-                         f"{meta.get('schema')}, this toolbox writes schema "
-                         f"{_SCHEMA}: give sweep another path")
+        raise _refused(path, error) from error
     return connection
 
 
@@ -303,23 +253,34 @@ class Store:
         try:                              # can we write? (rolled back)
             db.execute('BEGIN IMMEDIATE')
             db.execute("INSERT OR REPLACE INTO meta VALUES ('probe', '')")
+            db.execute('ROLLBACK')
         except sqlite3.Error as error:
-            db.close()
+            db.close()                    # a transaction left goes with it
             raise StoreError(f"store '{self.path}' cannot be written "
                              f"({error})") from error
-        finally:
-            if db.in_transaction:
-                db.execute('ROLLBACK')
 
     def register(self, name, study_id, members, description):
-        """Record a study's runs under `name` (replacing its former runs)."""
+        """Record a study's runs under `name` (replacing its former runs).
+
+        Raises
+        ------
+        StoreError
+            Naming the store, when it cannot be written (a full disk).
+        """
+        try:
+            self._register(name, study_id, members, description)
+        except sqlite3.Error as error:
+            raise StoreError(f"store '{self.path}': the study {name!r} "
+                             f"could not be recorded ({error})") from error
+
+    def _register(self, name, study_id, members, description):
         with _Transaction(self._connection) as db:
             old = db.execute('SELECT id FROM studies WHERE name = ?',
                              (name,)).fetchone()
             if old is None or old[0] != study_id:   # new, or redefined
                 db.execute(
                     'INSERT OR REPLACE INTO studies VALUES (?, ?, ?, ?)',
-                    (name, study_id, time.time(), _dumps(description)))
+                    (name, study_id, time.time(), dumps(description)))
             if old is not None and old[0] != study_id:
                 db.execute('DELETE FROM members WHERE study = ? AND NOT '
                            'EXISTS (SELECT 1 FROM studies WHERE id = ?)',
@@ -328,7 +289,7 @@ class Store:
                 'INSERT OR IGNORE INTO members '
                 'VALUES (?, ?, ?, ?, ?, ?, ?, ?)',
                 [(study_id, position, m.loop, m.index, m.key, m.label,
-                  _dumps(m.factors), _dumps(m.params))
+                  dumps(m.factors), dumps(m.params))
                  for position, m in enumerate(members)])
 
     def _select(self, db, sql, keys):
@@ -404,7 +365,7 @@ class Store:
         with _Transaction(self._connection) as db:
             return db.execute(
                 f'{verb} INTO records VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
-                (key, int(result.ok), result.error, _dumps(result.metrics),
+                (key, int(result.ok), result.error, dumps(result.metrics),
                  result.path, result.seconds, self.host, self.pid,
                  time.time(), _version())).rowcount == 1
 
@@ -426,32 +387,46 @@ class Store:
         return {row[0]: decode_result(self.path, *row) for row in rows}
 
     def close(self):
-        """Release this process's remaining claims and close the file."""
+        """Release this process's remaining claims and close the file.
+
+        The last connection to the file turns it back to a rollback
+        journal (see the module notes).
+
+        Raises
+        ------
+        StoreError
+            Naming the store, when it cannot be written (a full disk):
+            every record written stays; the claims left are taken over
+            once this process has ended.
+        """
         self._stop.set()
         if self._beat is not None:
             self._beat.join()
         try:
             self._connection.execute('DELETE FROM claims WHERE owner = ?',
                                      (self.owner,))
+            _settle(self._connection)
+        except sqlite3.Error as error:
+            raise StoreError(f"store '{self.path}' could not be closed "
+                             f"cleanly ({error}): every record written is "
+                             "kept") from error
         finally:
             self._connection.close()
+
+
+def close_after(store, error):
+    """Close `store` after `error` stopped a sweep; `error` stays the one
+    to raise.  A failure to close is attached to it (``close_error``, and
+    a note naming the store), never raised in its place."""
+    try:
+        store.close()
+    except Exception as problem:
+        error.close_error = problem
+        if hasattr(error, 'add_note'):              # Python 3.11 on
+            error.add_note(f"Closing the store '{store.path}' failed too: "
+                           f"{type(problem).__name__}: {problem}")
 
 
 def _version():
     from .fingerprint import toolbox_version
     return toolbox_version()
-
-
-def decode_result(path, key, ok, error, metrics, run_path, seconds):
-    try:
-        if ok not in (0, 1):
-            raise ValueError(f"ok is {ok!r}")
-        value = json.loads(metrics) if metrics is not None else None
-        if not isinstance(run_path, str):
-            raise ValueError(f"path is {run_path!r}")
-        if ok and error is not None or not ok and not isinstance(error, str):
-            raise ValueError("ok and error disagree")
-    except (ValueError, TypeError) as problem:
-        return StoreError(f"store '{path}': record {key[:12]} is corrupt "
-                          f"({problem})")
-    return Result(bool(ok), error, value, run_path, seconds)

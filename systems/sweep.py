@@ -25,10 +25,11 @@ from .dispatch import (
 )
 from .executors import as_pool
 from .fingerprint import canonical, digest, loop_fingerprint, run_keys
+from .initial import estimates_dict
 from .metrics import metrics
 from .records import make_record, measure_name, storable
-from .store import Member, Store
-from .tasks import ship, simulation_path
+from .store import Member, Store, close_after
+from .tasks import ship, simulation_route
 from .validation import check_count, validate_variants
 
 __all__ = ['sweep', 'CHUNK', 'IncompleteSweepError', 'MeasureError']
@@ -79,13 +80,15 @@ class _Loop:
             options.get('initial_state'), options.get('state_bounds'),
             options.get('step_budget'), options.get('solve_ivp_kwargs'))
         self.timepts, self.v = run.timepts, run.v
-        self.path = simulation_path(loop, options)
+        route = simulation_route(loop, options)
+        self.path, self.method = route.path, route.method
         if measure_key is None:
             self.keys = [f'{name}/{index}' for index in range(len(variants))]
             return
         settings = {
             'timepts': run.timepts, 'v': run.v, 'initial state': run.x0,
             'solve_ivp_kwargs': run.kwargs, 'path': self.path,
+            'method': self.method,
             'measure': measure_key,
             'options': {k: options.get(k, _SIGNATURE[k].default)
                         for k in _OPTIONS
@@ -104,8 +107,8 @@ def _shipped(plan, measure):
 
 
 def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
-          progress=True, measure=None, store=None, study=None,
-          batch_size=None, **simulate_kwargs):
+          progress=True, measure=None, measure_version=None, store=None,
+          study=None, batch_size=None, **simulate_kwargs):
     """Simulate every loop on every variant and record the measure of each.
 
     Parameters
@@ -133,7 +136,26 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         Maps a response to the record's ``metrics`` (`metrics` by
         default); its value must be storable (JSON types; numpy numbers
         and arrays are converted, arrays and tuples to lists).  It runs
-        where the simulation runs: only its value travels back.
+        where the simulation runs: only its value travels back.  With a
+        store, what the measure computes is part of each record's key:
+        its code, default values, the values of its closure cells and of
+        the module constants it reads (numbers, strings, tuples, arrays),
+        followed through the functions and constants it reaches in the
+        user's own modules (any module outside the standard library and
+        the installed packages, a notebook's included; an installed
+        package counts by its version); a callable object by its class's
+        methods and its attributes, a bound method by its function and
+        instance, a ``functools.partial`` by its function and arguments.
+        An object of the user's own class that it reads is followed to
+        its attributes; module-level lists, dicts and sets it reads, and
+        objects of installed packages' classes, are named by their type
+        only (caches, counters and loggers more often than settings): a
+        setting that decides its value belongs in a constant, a default
+        argument or an attribute.
+    measure_version : str, optional
+        A version of the measure, declared for what its key cannot see
+        (a file or a database it reads, a value it fetches): part of each
+        record's key, so that a new version recomputes the records.
     store : str or path, optional
         An SQLite file (`systems.store`) to which each record is written
         as its run finishes, under a key that hashes everything that
@@ -187,7 +209,9 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         When the executor fails (a killed worker of a process pool, a
         failing submit), the store cannot be written, or a simulation
         raises an error that is not a `SimulationError`; it says how many
-        runs finished (all kept) and that calling again resumes.
+        runs finished (all kept), where, and that calling again resumes.
+        A failure to close the store then is its ``close_error`` (and in
+        its notes), never raised in its place.
     KeyboardInterrupt
         Ctrl-C, every finished run kept.
     """
@@ -201,8 +225,15 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
     if not callable(measure):
         raise TypeError(f"measure must be callable, got {measure!r:.60}")
     batch_size = check_count('batch_size', batch_size)
+    if estimates is not None:             # refused even where no loop
+        estimates = estimates_dict(estimates)   # has an adaptive law
+    if measure_version is not None and not isinstance(measure_version,
+                                                      str):
+        raise TypeError(f"measure_version must be a string, got "
+                        f"{measure_version!r:.60}")
     measure_key = None if store is None else \
-        [measure_name(measure), canonical(measure, 'the measure')]
+        [measure_name(measure), canonical(measure, 'the measure'),
+         measure_version]
     plans = [_Loop(name, loop, variants, timepts, v, estimates,
                    simulate_kwargs, measure_key)
              for name, loop in loops.items()]
@@ -231,7 +262,9 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
                 'measure': measure_key[0]})
         results = Dispatch(plans, variants, measure, batch_size, pool,
                            shipped, opened, study, progress).run()
-    finally:
-        opened.close()
+    except BaseException as error:      # its error, a failure to close
+        close_after(opened, error)      # attached (never in its place)
+        raise
+    opened.close()
     return [make_record(study, m.loop, m.index, variants[m.index],
                         results[m.key]) for m in members]

@@ -8,7 +8,7 @@ one loop, with everything they share) into outcomes, one per variant:
 `Crashed` (the simulation raised something else: a bug in a block, or the
 machine; nothing stored).  It runs in the sweeping process or in a worker,
 has no side effect (a task given twice, as Dask does after a worker died,
-gives the same outcomes).  `simulation_path` says which path it takes,
+gives the same outcomes).  `simulation_route` says which route it takes,
 as `systems.paths.choose` decides for `simulate`.
 """
 
@@ -26,18 +26,21 @@ from .errors import SimulationError
 from .simulation import simulate, simulate_batch
 
 __all__ = ['Task', 'Finished', 'Failed', 'MeasureFailed', 'Crashed',
-           'run_task', 'Shipped', 'ship', 'run_shipped', 'simulation_path']
+           'run_task', 'Shipped', 'ship', 'run_shipped', 'simulation_route']
 
 
-def simulation_path(loop, options):
-    """The path that `simulate` takes for `loop` with `options` (its
-    keyword arguments): 'compiled', 'numpy' or 'python-control'.
+def simulation_route(loop, options):
+    """The route that `simulate` takes for `loop` with `options` (its
+    keyword arguments): a `systems.paths.Route`, whose ``path`` is
+    'compiled', 'numpy' or 'python-control' and ``method`` the solver
+    ('CVODE', 'odeint', a `solve_ivp` method).
 
     `systems.paths.choose` makes the choice, for `simulate`,
-    `simulate_batch` and here alike.
+    `simulate_batch` and here alike; a record's key holds both, since two
+    solvers on one path agree only to their tolerance.
     """
     return paths.choose(loop, options.get('solve_ivp_method'),
-                        options.get('path', 'auto'), warn=False).path
+                        options.get('path', 'auto'), warn=False)
 
 
 class Task(NamedTuple):

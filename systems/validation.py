@@ -39,10 +39,16 @@ def check_system(loop, name='loop'):
     ------
     TypeError
         For anything that is not a `control.NonlinearIOSystem` (a string,
-        a name, a transfer function: make it one with ``ct.nlsys``).
+        a name; a transfer function: ``ct.ss`` makes it one).
     ValueError
         For a discrete-time system.
     """
+    if isinstance(loop, ct.TransferFunction):
+        raise TypeError(
+            f"{name} must be a python-control system with states (a loop "
+            f"from systems.closed_loop(...), say), got the transfer "
+            f"function '{loop.name}'; ct.ss(...) makes it a state-space "
+            "system, and systems.closed_loop takes it as a controller")
     if not isinstance(loop, ct.NonlinearIOSystem):
         raise TypeError(
             f"{name} must be a python-control system (a loop from "

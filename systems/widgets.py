@@ -5,7 +5,8 @@ Each ``*_explorer`` function builds a figure for one lesson and returns an
 (the toolbox's fastest path) and redraws the figure's lines in place;
 `interact` puts a slider (ipywidgets) in front of it.  Without ipywidgets
 (or headless) `interact` shows the figure at the slider's first value,
-so a notebook runs anywhere; the tests call `update` directly.
+so a notebook runs anywhere; the tests call `update` directly.  Each
+slider's readout shows the decimals of its step (`readout_format`).
 
 * `reference_speed_explorer` (notebook 01): the reference model's speed
   against the current peaks it takes;
@@ -21,6 +22,7 @@ import io
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from decimal import Decimal
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -34,23 +36,44 @@ from .parameters import NOMINAL_PHYSICAL, plant_parameters
 from .scenarios import setpoint_steps
 from .simulation import simulate
 
-__all__ = ['Explorer', 'Slider', 'interact', 'reference_speed_explorer',
+__all__ = ['Explorer', 'Slider', 'readout_format', 'interact',
+           'reference_speed_explorer',
            'payload_explorer', 'current_loop_explorer',
-           'drive_limit_explorer', 'sensor_noise_explorer', 'PNG_DPI']
+           'drive_limit_explorer', 'sensor_noise_explorer', 'PNG_DPI',
+           'NOISE_HOLD', 'NOISE_WINDOW']
 
 #: Resolution of the rendered figures [dots per inch].
 PNG_DPI = 100
 
 
+def readout_format(step):
+    """The format that shows a slider's value to the decimals of `step`.
+
+    ``readout_format(0.001)`` is ``'.3f'``, ``readout_format(0.25)`` is
+    ``'.2f'`` and ``readout_format(2.0)`` is ``'.0f'``: two values one
+    step apart never read the same.
+    """
+    exponent = Decimal(repr(float(step))).normalize().as_tuple().exponent
+    return f'.{max(0, -exponent)}f'
+
+
 @dataclass(frozen=True)
 class Slider:
-    """A slider's range: ``min <= value <= max`` in steps of `step`."""
+    """A slider's range: ``min <= value <= max`` in steps of `step`.
+
+    Its `readout_format` shows the value to the decimals of the step.
+    """
 
     description: str
     min: float
     max: float
     step: float
     value: float
+
+    @property
+    def readout_format(self):
+        """Format of the value's readout (`readout_format` of the step)."""
+        return readout_format(self.step)
 
 
 @dataclass
@@ -113,6 +136,7 @@ def interact(explorer):
     spec = explorer.slider
     slider = widgets.FloatSlider(
         value=spec.value, min=spec.min, max=spec.max, step=spec.step,
+        readout_format=spec.readout_format,
         description=spec.description, continuous_update=False,
         style={'description_width': 'initial'},
         layout=widgets.Layout(width='60%'))
@@ -297,25 +321,36 @@ def drive_limit_explorer():
                                  24.0), draw)
 
 
+#: The noise explorer's hold and the window it measures the command's
+#: spread over [s]: the move to 1 rad has settled by then (without noise
+#: the title reads 0.000 A for both loops), so the spread is the noise's.
+NOISE_HOLD, NOISE_WINDOW = 3.5, (2.5, 3.5)
+
+
 def sensor_noise_explorer():
     """Notebook 04: the angle sensor's noise in the current command.
 
-    Both loops hold 1 rad for 2 s behind `blocks.angle_sensor`
-    (band-limited to 20 Hz, seed 0); the slider sets its standard
-    deviation ``noise_std`` [rad].
+    Both loops move to 1 rad and hold it behind `blocks.angle_sensor`
+    (band-limited to 20 Hz, seed 0) for `NOISE_HOLD` s; the slider sets
+    its standard deviation ``noise_std`` [rad].  The title gives the
+    standard deviation of ``i_ref`` over `NOISE_WINDOW`, after the move
+    has settled.
     """
     sensor = angle_sensor(noise_std=0.002, bandwidth=20.0, duration=10.0,
                           seed=0)
     loops = {'adaptive': adaptive_loop(monitor=False, sensor=sensor),
              'PID': pid_loop(sensor=sensor)}
-    timepts = np.arange(0, 2.0 + 1e-9, 0.005)
+    timepts = np.arange(0, NOISE_HOLD + 1e-9, 0.005)
+    start, end = NOISE_WINDOW
     fig, axes = _axes(2, title='Angle noise in the current command')
     commands = {name: ax.plot([], [], linewidth=0.8,
                               label=f'{name}: $i_{{ref}}$')[0]
                 for ax, name in zip(axes, loops, strict=True)}
     for ax, name in zip(axes, loops, strict=True):
+        ax.axvspan(start, end, color='0.92', zorder=0,
+                   label='window of the std (move settled)')
         ax.set_ylabel(f'{name}: $i_{{ref}}$ [A]')
-        ax.legend(loc='best', fontsize='small')
+        ax.legend(loc='lower right', fontsize='small')
 
     def draw(noise_std):
         spread = {}
@@ -324,10 +359,12 @@ def sensor_noise_explorer():
                             params={'noise_std': noise_std})
             command = resp.outputs['i_ref']
             commands[name].set_data(resp.time, command)
-            spread[name] = np.std(command[resp.time >= 1.0])
+            settled = (resp.time >= start) & (resp.time <= end)
+            spread[name] = np.std(command[settled])
             _rescale(ax)
-        axes[0].set_title(f'noise_std = {noise_std:g} rad: std of i_ref '
-                          'over 1-2 s ' + ', '.join(
+        axes[0].set_title(f'noise_std = {noise_std:g} rad; std of i_ref '
+                          f'over {start:g}-{end:g} s (settled): '
+                          + ', '.join(
                               f'{name} {value:.3f} A'
                               for name, value in spread.items()),
                           fontsize='medium')

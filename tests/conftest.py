@@ -1,5 +1,10 @@
 """Shared fixtures and helpers for the test suite."""
 
+import functools
+import importlib.metadata
+from pathlib import Path
+
+import nbformat
 import numpy as np
 import pytest
 
@@ -22,3 +27,52 @@ def scaled_difference(a, b):
     a, b = np.atleast_2d(a), np.atleast_2d(b)
     scale = np.maximum(1.0, np.max(np.abs(a), axis=1, keepdims=True))
     return float(np.max(np.abs(a - b) / scale))
+
+
+#: Seconds a notebook cell may take before its test fails (the slowest
+#: cell takes a fraction of it; a hang is what this catches).
+CELL_TIMEOUT = 60
+
+
+def timeout_cause():
+    """The likely cause of a cell that did not finish, given ipykernel."""
+    version = importlib.metadata.version('ipykernel')
+    if int(version.split('.')[0]) >= 7:
+        return (f"most likely the ipykernel 7 hang (ipykernel {version} is "
+                "installed; it can leave a request unread, ipykernel issue "
+                "1554: pip install 'ipykernel<7', as the test extra pins), "
+                "else a cell that became that slow")
+    return (f"a cell that became that slow (ipykernel {version} does not "
+            "have the ipykernel 7 hang): time the notebook's cells by hand")
+
+
+def execute(path, timeout=CELL_TIMEOUT):
+    """Run a notebook top to bottom in a fresh kernel, headless.
+
+    A cell error raises nbclient's CellExecutionError, naming the cell
+    and the traceback; a cell that runs longer than `timeout` seconds
+    fails the test, naming the likely cause.  Returns the notebook with
+    its outputs.
+    """
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellTimeoutError
+    path = Path(path)
+    notebook = nbformat.read(path, as_version=4)
+    client = NotebookClient(notebook, timeout=timeout, kernel_name='python3',
+                            resources={'metadata': {'path': str(path.parent)}})
+    try:
+        client.execute()
+    except CellTimeoutError as error:
+        pytest.fail(f"{path.name}: a cell ran longer than {timeout} s: "
+                    f"{timeout_cause()} ({error})")
+    return notebook
+
+
+@functools.cache
+def executed_notebook(path):
+    """The notebook at `path` executed (`execute`), once a session.
+
+    The execution test and the claims test share it.  Callers must not
+    modify the notebook returned (it is shared).
+    """
+    return execute(Path(path))

@@ -35,24 +35,27 @@ SERVER_WAIT, RUN_WAIT, REDRAW_WAIT = 60, 300, 60
 
 
 def _missing():
-    """What this test needs and does not find, or None."""
-    missing = [path for path in (CHROMIUM, CHROMEDRIVER)
-               if not os.access(path, os.X_OK)]
+    """What this test needs and does not find, and how to get it."""
+    programs = [path for path in (CHROMIUM, CHROMEDRIVER)
+                if not os.access(path, os.X_OK)]
+    modules = []
     for module in ('selenium', 'jupyterlab', 'ipywidgets'):
         try:
             __import__(module)
         except ImportError:
-            missing.append(f'the Python package {module}')
-    return missing
+            modules.append(module)
+    how = (['apt-get install chromium chromium-driver'] if programs else []) \
+        + (["pip install -e '.[test]'"] if modules else [])
+    return [*programs, *(f'the Python package {m}' for m in modules)], how
 
 
 @pytest.fixture(scope='module', autouse=True)
 def browser_available():
-    missing = _missing()
+    missing, how = _missing()
     if missing:
-        reason = (f"no browser to test the notebooks in: missing "
-                  f"{', '.join(missing)} (apt-get install chromium "
-                  f"chromium-driver; pip install -e '.[test]')")
+        reason = (f"notebook 02 is not tested in a real browser here: "
+                  f"{', '.join(missing)} missing ({'; '.join(how)}; CI "
+                  f"installs them and fails without them)")
         if os.environ.get('CI') == 'true':
             pytest.fail(reason)
         pytest.skip(reason)

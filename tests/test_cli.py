@@ -16,17 +16,20 @@ import matplotlib.image
 import numpy as np
 import pytest
 
+import blocks
 import systems
 import systems.cli
 from systems import NOMINAL_PLANT, metrics
 from systems.cli import csv_files, main
 from systems.figures import FIGURE_NAMES
-from systems.metrics import split_moves
+from systems.metrics import identity_residual, split_moves
 from systems.paper import (
+    CSV_COLUMNS,
     PaperRuns,
     initial_estimates,
     metrics_table,
     run_paper_scenario,
+    units_path,
     write_response_csv,
 )
 from systems.paths import choose
@@ -70,7 +73,8 @@ def test_cli_writes_the_eight_figures_and_the_csv_files(cli_run):
     assert code == 0
     assert sorted(p.name for p in out.iterdir()) == sorted(
         [f'{stem}.png' for stem in FIGURE_NAMES]
-        + [f'{stem}.csv' for stem in CSV_STEMS])
+        + [f'{stem}.csv' for stem in CSV_STEMS]
+        + [f'{stem}.units.csv' for stem in CSV_STEMS])
     for stem in FIGURE_NAMES:
         path = out / f'{stem}.png'
         assert path.read_bytes()[:8] == PNG_SIGNATURE
@@ -89,7 +93,8 @@ def test_cli_csv_holds_the_responses(cli_run):
         with open(out / f'{stem}.csv', newline='') as file:
             rows = list(csv.reader(file))
         header, data = rows[0], np.array(rows[1:], dtype=float)
-        assert header == ['time', *resp.input_labels, *resp.output_labels]
+        assert header == ['time', *resp.input_labels, *(
+            CSV_COLUMNS[label][0] for label in resp.output_labels)]
         assert data.shape == (resp.time.size, len(header))
         np.testing.assert_array_equal(data[:, 0], resp.time)
         np.testing.assert_allclose(
@@ -141,7 +146,7 @@ def test_help_explains_the_options(capsys):
 def test_version(capsys):
     code, captured = run_parser(['--version'], capsys)
     assert code == 0
-    assert captured.out.strip() == f"interlaced {version('interlaced')}"
+    assert captured.out.startswith(f"interlaced {version('interlaced')}")
 
 
 @pytest.mark.parametrize('fmt, signature', [('pdf', b'%PDF'),
@@ -175,10 +180,78 @@ def test_setpoints_and_hold_are_options(tmp_path):
                                   ['--out'], ['--format', 'jpeg'],
                                   ['--hold', '0'], ['--hold', '0.0042'],
                                   ['--setpoints', 'nan'], ['--setpoints']])
-def test_bad_options_are_refused(argv, capsys):
-    code, captured = run_parser(argv, capsys)
-    assert code == 2
-    assert 'error' in captured.err
+def test_bad_options_are_refused(argv, capsys, tmp_path):
+    out = tmp_path / 'figures'
+    with pytest.raises(SystemExit) as exit_info:
+        code = main(['--out', str(out), *argv])
+        raise SystemExit(code)
+    captured = capsys.readouterr()
+    assert exit_info.value.code == 2
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('interlaced: error:')
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('argv, option', [
+    (['--setpoints', '200'], '--setpoints 200'),
+    (['--setpoints', '1', '-100'], '--setpoints -100'),
+    (['--hold', '1e9'], '--hold 1e+09'),
+    (['--setpoints', '1', '--hold', '1e6'], '--hold 1e+06')])
+def test_values_no_run_can_take_are_refused_in_one_line(
+        argv, option, tmp_path, no_simulation):
+    out = tmp_path / 'figures'
+    code, printed, err = run_main(['--out', str(out), *argv])
+    assert code == 2 and printed == ''
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith(f'interlaced: error: {option}:')
+    assert not out.exists()
+
+
+def test_the_angle_bound_is_the_arm_blocks_declared_one():
+    loop = systems.adaptive_loop()
+    bound, = (blocks.declaration(block).state_bounds['theta']
+              for block in loop.syslist
+              if 'theta' in blocks.declaration(block).state_bounds)
+    assert systems.cli.set_point_problem([bound * 0.999], loop) is None
+    assert f'{bound:g} rad' in systems.cli.set_point_problem([-bound], loop)
+
+
+def test_grid_problem_counts_samples_signals_and_bytes():
+    loops = [systems.pid_loop()]
+    signals = sum(loop.nstates + loop.noutputs + loop.ninputs
+                  for loop in loops)
+    samples = 2 * 1.0 / 0.005 + 1
+    needed = samples * signals * systems.cli.GRID_BYTES_PER_SIGNAL
+    assert systems.cli.grid_problem([1, 2], 1.0, needed, loops) is None
+    assert '--hold 1' in systems.cli.grid_problem([1, 2], 1.0, needed - 1,
+                                                  loops)
+
+
+def test_a_run_that_fails_ends_in_one_line_and_makes_no_folder(tmp_path):
+    # 50 rad is within the arm's bound, but the move asks the motor for
+    # more than its declared 1 kA from the half estimates.
+    out = tmp_path / 'figures'
+    code, printed, err = run_main(['--out', str(out), '--setpoints', '50'])
+    assert code == 1
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith('interlaced: error: the simulation with '
+                               '--setpoints 50 ')
+    assert 'DivergenceError' in lines[0] and 'Traceback' not in err
+    assert not out.exists()
+
+
+def test_memory_error_of_a_run_ends_in_one_line(tmp_path, monkeypatch):
+    def exhausted(*args, **kwargs):
+        raise MemoryError('Unable to allocate 1.00 TiB')
+    monkeypatch.setattr(systems.cli, 'run_paper_scenario', exhausted)
+    out = tmp_path / 'figures'
+    code, _, err = run_main(['--out', str(out), *SHORT])
+    assert code == 1
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and 'MemoryError' in lines[0]
+    assert not out.exists()
 
 
 @pytest.fixture
@@ -197,6 +270,13 @@ def check_refused(argv):
     assert len(lines) == 1 and lines[0].startswith('interlaced: error: --out')
     assert 'Traceback' not in err
     return lines[0]
+
+
+def test_an_out_folder_checked_is_not_left_behind(tmp_path):
+    # The check makes the folders to try them and removes them again.
+    out = tmp_path / 'a' / 'b'
+    assert systems.cli._unusable_folder(out) is None
+    assert not (tmp_path / 'a').exists()
 
 
 def test_a_file_as_out_is_refused_before_simulating(tmp_path,
@@ -305,3 +385,62 @@ def test_response_csv_refuses_a_name_in_both_inputs_and_outputs(
                        input_labels=['v'])
     with pytest.raises(ValueError, match="'v'"):
         write_response_csv(clash, tmp_path / 'clash.csv')
+
+
+def test_csv_names_the_lyapunov_function_and_gives_every_unit(cli_run):
+    out, _, _ = cli_run
+    for stem in CSV_STEMS:
+        data = np.genfromtxt(out / f'{stem}.csv', delimiter=',',
+                             names=True)
+        with open(out / f'{stem}.units.csv', newline='') as file:
+            units = list(csv.DictReader(file))
+        # One row per column, in order, each with its unit or a reason.
+        assert [row['column'] for row in units] == list(data.dtype.names)
+        assert all(row['meaning'] for row in units)
+        assert 'V' not in data.dtype.names
+        by_name = {row['column']: row['unit'] for row in units}
+        assert by_name['time'] == 's' and by_name['theta'] == 'rad'
+        if 'u' in by_name:
+            assert by_name['u'] == 'V'
+        if stem != 'pid':
+            assert 'V2_lyapunov' in data.dtype.names
+            assert by_name['V2_lyapunov'] != 'V'
+        # Numbers only: numpy reads every cell as a float.
+        assert np.all(np.isfinite(data.view((float, len(units)))))
+
+
+def test_response_csv_side_file_for_an_unknown_signal(short, tmp_path):
+    resp = short.pid
+    renamed = type(resp)(resp.time, resp.outputs, None, resp.inputs,
+                         output_labels=['my_angle', *resp.output_labels[1:]],
+                         input_labels=['v'])
+    path = tmp_path / 'mine.csv'
+    headings = write_response_csv(renamed, path)
+    assert headings[2] == 'my_angle'
+    with open(units_path(path), newline='') as file:
+        row = list(csv.DictReader(file))[2]
+    assert row == {'column': 'my_angle', 'unit': '',
+                   'meaning': 'no unit declared'}
+
+
+def test_cli_prints_the_identity_residual_of_its_runs(cli_run):
+    _, printed, _ = cli_run
+    runs = run_paper_scenario()
+    line, = (line for line in printed.splitlines()
+             if line.startswith('Lyapunov identity'))
+    ideal = identity_residual(runs.adaptive_ideal)
+    real = identity_residual(runs.adaptive)
+    assert f'{ideal:.2g} with an ideal current' in line
+    assert f'{real:.2g} through the PI current loop' in line
+    # The design's identity holds to the solver's accuracy with an ideal
+    # current (the bound of tests/test_lyapunov.py), not through the loop.
+    assert ideal < 100 * systems.DEFAULT_TOLERANCES['rtol'] < real
+
+
+def test_nominal_estimates_print_the_absolute_identity_residual(tmp_path):
+    code, printed, err = run_main(['--out', str(tmp_path), '--estimates',
+                                   'nominal', *SHORT])
+    assert code == 0 and 'Warning' not in err
+    line, = (line for line in printed.splitlines()
+             if line.startswith('Lyapunov identity'))
+    assert 'V2(0) = 0' in line and 'inf' not in line and 'nan' not in line

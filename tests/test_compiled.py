@@ -21,6 +21,12 @@ pytestmark = pytest.mark.skipif(
     compiled.unavailable() is not None,
     reason=f"compiled path unavailable: {compiled.unavailable()}")
 
+#: CVODE's own behaviour (one check per step; the default route); the
+#: odeint route is tested in tests/test_routes.py.
+needs_cvode = pytest.mark.skipif(
+    systems.routes.named('CVODE').missing() is not None,
+    reason=f"CVODE unavailable: {systems.routes.named('CVODE').missing()}")
+
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.0)
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 BUDGET = 1e7
@@ -151,6 +157,7 @@ def test_the_wrong_sign_of_b0_diverges_within_the_bounds_check():
     assert result.t < TIMEPTS[-1]
 
 
+@needs_cvode
 def test_a_step_budget_stops_the_run():
     loop = systems.pid_loop()
     kernel_loop = compiled.compile_kernels(loop)
@@ -163,6 +170,7 @@ def test_a_step_budget_stops_the_run():
 
 # -- the path simulate takes ------------------------------------------------
 
+@needs_cvode
 def test_simulate_takes_the_compiled_path_by_default():
     loop = systems.adaptive_loop()
     route = systems.paths.choose(loop)
@@ -185,6 +193,7 @@ def test_a_solve_ivp_method_runs_the_numpy_path_with_it():
         'python-control'
 
 
+@needs_cvode
 def test_a_loop_with_a_block_without_kernel_runs_on_the_numpy_path():
     loop = systems.pid_loop(sensor=blocks.angle_sensor(noise_std=1e-3))
     assert systems.paths.choose(loop).path == 'numpy'

@@ -1,5 +1,5 @@
 """Sweeps on a real distributed engine: a Dask cluster of two worker
-processes, a worker killed mid-sweep; Ray through `systems.RayExecutor`."""
+processes, a worker killed mid-sweep (Ray: tests/test_ray.py)."""
 
 import math
 import os
@@ -79,18 +79,3 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(
                    progress=False, batch_size=1)
     assert all(_close(a['metrics'], b['metrics'])
                for a, b in zip(load_records(path), serial, strict=True))
-
-
-def test_ray_runs_a_sweep_through_its_adapter():
-    ray = pytest.importorskip('ray', reason='ray is not installed (it is '
-                              'not in the test extra)')
-    ray.init(num_cpus=2, include_dashboard=False)
-    try:
-        on_ray = sweep(LOOPS, VARIANTS[:2], TIMEPTS, V, progress=False,
-                       executor=systems.RayExecutor(), batch_size=1)
-    finally:
-        ray.shutdown()
-    serial = sweep(LOOPS, VARIANTS[:2], TIMEPTS, V, progress=False,
-                   batch_size=1)
-    assert all(_close(a['metrics'], b['metrics'])
-               for a, b in zip(on_ray, serial, strict=True))

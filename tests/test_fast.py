@@ -17,7 +17,7 @@ import blocks
 import systems
 from systems import fast
 from systems.errors import AlgebraicLoopError, SimulationError
-from systems.fast import NotCompilableError, compile_loop
+from systems.fast import NotCompilableError, numpy_loop
 
 from .conftest import scaled_difference
 
@@ -79,21 +79,21 @@ def toolbox_case(request):
 def test_same_solver_calls_give_python_controls_answer(toolbox_case):
     # With LSODA's own Jacobian every solver call is python-control's.
     loop, x0, params, reference = toolbox_case
-    resp = compile_loop(loop).simulate(TIMEPTS, V, x0, params=params,
+    resp = numpy_loop(loop).simulate(TIMEPTS, V, x0, params=params,
                                        vectorized_jacobian=False, **OPTIONS)
     assert_same_response(resp, reference, 1e-12)
 
 
 def test_broadcast_jacobian_agrees_to_solver_accuracy(toolbox_case):
     loop, x0, params, reference = toolbox_case
-    resp = compile_loop(loop).simulate(TIMEPTS, V, x0, params=params,
+    resp = numpy_loop(loop).simulate(TIMEPTS, V, x0, params=params,
                                        **OPTIONS)
     assert_same_response(resp, reference, 1e-6)
     assert resp.outputs['theta'].shape == TIMEPTS.shape
 
 
 def test_evaluation_order_of_the_adaptive_loop():
-    compiled = compile_loop(systems.adaptive_loop())
+    compiled = numpy_loop(systems.adaptive_loop())
     # Outputs equal to states (filters, arm, motor) and a monitor whose
     # output function reads its inputs.
     assert compiled.feedthrough == {
@@ -157,7 +157,7 @@ def test_a_users_loop(params):
     r = np.where(timepts < 1.0, 0.0, 1.2)
     reference = ct.input_output_response(
         loop, timepts, r, [0.3, 0.0, 0.0], params=params, **OPTIONS)
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     resp = compiled.simulate(timepts, r, [0.3, 0.0, 0.0], params=params,
                              vectorized_jacobian=False, **OPTIONS)
     assert_same_response(resp, reference, 1e-12)
@@ -178,7 +178,7 @@ def test_default_solver_is_python_controls():
     loop = user_loop()
     timepts = np.linspace(0, 1, 51)
     reference = ct.input_output_response(loop, timepts, 1.0, 0.1)
-    assert_same_response(compile_loop(loop).simulate(timepts, 1.0, 0.1),
+    assert_same_response(numpy_loop(loop).simulate(timepts, 1.0, 0.1),
                          reference, 1e-12)
 
 
@@ -200,7 +200,7 @@ def test_a_cycle_of_the_conservative_reading_is_swept_as_python_control():
     # The lag's output function takes u, so it is read as feedthrough:
     # lag and gain form a cycle, which is swept, not refused.
     loop = _lag_and_gain(_reads_u_but_ignores_it)
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     assert compiled.cycles == [['lag', 'gain']]
     assert fast.feedthrough_cycles(loop) == [['lag', 'gain']]
     assert compiled.diagram.stages[-1] == fast.Stage((0, 1), True)
@@ -219,7 +219,7 @@ def test_a_cycle_of_the_conservative_reading_is_swept_as_python_control():
                        feedthrough=False)
     gain = loop.syslist[1]
     declared = ct.interconnect([lag, gain], inputs=[], outputs=['y'])
-    assert compile_loop(declared).order == ['lag', 'gain']
+    assert numpy_loop(declared).order == ['lag', 'gain']
     assert fast.feedthrough_cycles(declared) == []
 
 
@@ -235,7 +235,7 @@ def test_a_cycle_of_blocks_but_not_of_signals_settles():
     relay = ct.nlsys(None, lambda t, x, u, p: [np.cos(u[0])],
                      inputs=['s'], outputs=['w'], name='relay')
     loop = ct.interconnect([source, relay], inputs=[], outputs=['f'])
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     assert compiled.cycles == [['source', 'relay']]
     assert fast.feedthrough_cycles(loop) == []
     timepts = np.linspace(0, 2, 21)
@@ -264,7 +264,7 @@ def test_a_true_algebraic_loop_names_its_blocks():
     with pytest.raises(RuntimeError, match='algebraic loop detected'):
         ct.input_output_response(loop, timepts, 0, 0.0)
     with pytest.raises(AlgebraicLoopError) as info:
-        compile_loop(loop).simulate(timepts, 0, 0.0)
+        numpy_loop(loop).simulate(timepts, 0, 0.0)
     assert info.value.blocks == ['plus', 'back']
     assert "'plus', 'back'" in str(info.value)
     assert fast.feedthrough_cycles(loop) == [['plus', 'back']]
@@ -278,21 +278,21 @@ def test_a_solver_failure_is_a_simulation_error_with_its_message():
     with pytest.raises(RuntimeError) as python_control:
         ct.input_output_response(loop, timepts, 0, 1.0)
     with pytest.raises(SimulationError) as ours:
-        compile_loop(loop).simulate(timepts, 0, 1.0)
+        numpy_loop(loop).simulate(timepts, 0, 1.0)
     assert str(ours.value) == str(python_control.value)
     assert str(ours.value).startswith('solve_ivp failed: ')
-    resp = compile_loop(loop).simulate(timepts, 0, 1.0, ignore_errors=True)
+    resp = numpy_loop(loop).simulate(timepts, 0, 1.0, ignore_errors=True)
     assert not resp.success and resp.message == str(python_control.value)
 
 
 def test_the_analysis_is_kept_per_loop_and_lets_the_loop_go():
     loop = systems.pid_loop()
-    first, second = compile_loop(loop), compile_loop(loop)
+    first, second = numpy_loop(loop), numpy_loop(loop)
     assert first is not second and first.diagram is second.diagram
     # A change of the maps is a new analysis.
     loop.output_map = loop.output_map.copy()
     loop.output_map[0] *= 2
-    assert compile_loop(loop).diagram is not first.diagram
+    assert numpy_loop(loop).diagram is not first.diagram
     alive = weakref.ref(loop)
     del loop, first, second
     gc.collect()
@@ -301,12 +301,12 @@ def test_the_analysis_is_kept_per_loop_and_lets_the_loop_go():
 
 def test_other_systems_are_refused():
     with pytest.raises(NotCompilableError, match='not an InterconnectedSys'):
-        compile_loop(blocks.arm(1.0, 1.0, 1.0))
+        numpy_loop(blocks.arm(1.0, 1.0, 1.0))
     discrete = ct.nlsys(lambda t, x, u, p: [0.5 * x[0] + u[0]], None,
                         inputs=['u'], outputs=['y'], states=1, dt=0.1,
                         name='d')
     with pytest.raises(NotCompilableError, match='discrete'):
-        compile_loop(ct.interconnect([discrete], inputs=['u'],
+        numpy_loop(ct.interconnect([discrete], inputs=['u'],
                                      outputs=['y']))
 
 
@@ -328,7 +328,7 @@ def test_feedthrough_is_read_from_the_declarations_alone():
                            feedthrough={'g': ['e']})
     loop = ct.interconnect([ignores_u, states_out, no_d, with_d, partial],
                            inputs=[], outputs=['f', 'g'])
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     assert compiled.feedthrough == {
         'ignores_u': True, 'states_out': False, 'no_d': False,
         'with_d': True, 'partial': True}
@@ -340,7 +340,7 @@ def test_feedthrough_is_read_from_the_declarations_alone():
 
 
 def test_initial_states_and_inputs_are_checked():
-    compiled = compile_loop(systems.pid_loop())
+    compiled = numpy_loop(systems.pid_loop())
     with pytest.raises(ValueError, match='initial_state'):
         compiled.simulate(TIMEPTS, V, np.zeros(3))
     with pytest.raises(ValueError, match='one value per time point'):
@@ -351,7 +351,7 @@ def test_initial_states_and_inputs_are_checked():
 
 
 def test_time_points_of_the_response_are_checked_as_solve_ivp_does():
-    compiled = compile_loop(systems.pid_loop())
+    compiled = numpy_loop(systems.pid_loop())
     with pytest.raises(ValueError, match='within'):
         compiled.simulate(TIMEPTS, V, t_eval=[0.0, TIMEPTS[-1] + 1.0])
     with pytest.raises(ValueError, match='sorted'):
@@ -364,7 +364,7 @@ def test_without_time_points_the_response_is_at_the_solvers_steps():
     loop = systems.pid_loop()
     reference = ct.input_output_response(loop, TIMEPTS, V, t_eval=None,
                                          **OPTIONS)
-    resp = compile_loop(loop).simulate(TIMEPTS, V, t_eval=None,
+    resp = numpy_loop(loop).simulate(TIMEPTS, V, t_eval=None,
                                        vectorized_jacobian=False, **OPTIONS)
     np.testing.assert_array_equal(resp.t, reference.t)
     assert_same_response(resp, reference, 1e-12)
@@ -386,7 +386,7 @@ class _StopAt:
 def test_the_step_check_runs_after_every_step_and_may_stop_the_run(events):
     # With solve_ivp's events (only its driver handles them) the check
     # runs as one more event; the same steps either way.
-    compiled = compile_loop(systems.pid_loop())
+    compiled = numpy_loop(systems.pid_loop())
     kwargs = dict(OPTIONS['solve_ivp_kwargs'])
     if events:
         kwargs['events'] = lambda t, x: 1.0
@@ -405,7 +405,7 @@ def test_the_step_check_runs_after_every_step_and_may_stop_the_run(events):
 def test_the_jacobian_pattern_covers_every_nonzero_entry(make_loop):
     """Entries outside the pattern derived from the diagram are zero."""
     loop = make_loop()
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     n = loop.nstates
     f = compiled.rhs(TIMEPTS, np.ones_like(TIMEPTS))
     rng = np.random.default_rng(4)
@@ -430,13 +430,13 @@ def test_only_a_declared_vectorized_block_is_called_over_all_columns():
     """Broadcasting is declared (`Block(vectorized=True)`), never tried."""
     sensor = blocks.angle_sensor(noise_std=1e-3, seed=3, duration=2.0)
     loop = systems.pid_loop(sensor=sensor)
-    compiled = compile_loop(loop)
+    compiled = numpy_loop(loop)
     compiled.simulate(TIMEPTS, V, 0.0, **OPTIONS)
     assert compiled.output_modes['angle_sensor'] == 'vector'
     plain = ct.nlsys(None, sensor.outfcn, inputs=['theta'],
                      outputs=['theta_meas'],
                      params=dict(sensor.params), name='angle_sensor')
     assert not blocks.declaration(plain).vectorized
-    compiled = compile_loop(systems.pid_loop(sensor=plain))
+    compiled = numpy_loop(systems.pid_loop(sensor=plain))
     compiled.simulate(TIMEPTS, V, 0.0, **OPTIONS)
     assert compiled.output_modes['angle_sensor'] == 'column'

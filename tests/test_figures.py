@@ -5,6 +5,7 @@ resolved on a fine grid feed every test; the full scenario is exercised
 once in ``test_cli.py``.
 """
 
+import control as ct
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from systems import NOMINAL_GAINS, NOMINAL_PHYSICAL, NOMINAL_PLANT
 from systems.figures import (
     DRIVE_LIMIT,
     FIGURE_NAMES,
+    estimate_travel,
+    estimates_caption,
     paper_figures,
     plot_comparison,
     plot_current,
@@ -38,6 +41,11 @@ def runs():
     return run_paper_scenario(setpoints=(1.0, -0.5), hold=1.0)
 
 
+@pytest.fixture(scope='module')
+def nominal_runs():
+    return run_paper_scenario('nominal', setpoints=(1.0, -0.5), hold=1.0)
+
+
 @pytest.fixture(autouse=True)
 def close_figures():
     yield
@@ -57,20 +65,53 @@ def line_with(ax, ydata):
 
 
 def check_labelled(fig):
-    """Title, and on every axis a y label and a legend inside the axes."""
+    """Title, a y label on every axis, legends whole and never straddling.
+
+    A legend sits inside its axes, or outside them (above) and inside the
+    figure: never across the frame.
+    """
     assert isinstance(fig, Figure)
     assert fig.get_suptitle().strip()
     fig.canvas.draw()
+    canvas = fig.bbox
     for ax in fig.axes:
         assert ax.get_ylabel().strip(), 'an axis without a y label'
         legend = ax.get_legend()
         if legend is None:
             continue
         box, frame = legend.get_window_extent(), ax.get_window_extent()
-        assert (box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1
-                and box.y0 >= frame.y0 - 1 and box.y1 <= frame.y1 + 1), (
-            f'the legend of {ax.get_ylabel()!r} spills out of its axes')
+        inside = (box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1
+                  and box.y0 >= frame.y0 - 1 and box.y1 <= frame.y1 + 1)
+        above = box.y0 >= frame.y1 - 1 and box.y1 <= canvas.y1 + 1
+        assert inside or above, (
+            f'the legend of {ax.get_ylabel()!r} straddles its axes')
     assert any(ax.get_legend() is not None for ax in fig.axes)
+
+
+def response(time, outputs, v=None):
+    """A response with the given outputs (and set-point `v`)."""
+    t = np.asarray(time, dtype=float)
+    v = np.zeros_like(t) if v is None else np.broadcast_to(v, t.shape)
+    return ct.TimeResponseData(
+        t, np.vstack([np.broadcast_to(y, t.shape) for y in outputs.values()]),
+        inputs=v[np.newaxis], output_labels=list(outputs),
+        input_labels=['v'])
+
+
+def estimates_response(start, end, excursion=None):
+    """Estimates moving linearly from `start` to `end` (fractions of the
+    true values), with a bump of `excursion` in the middle."""
+    t = np.linspace(0, 2, 201)
+    true = {'a1': NOMINAL_PLANT['a1'], 'a2': NOMINAL_PLANT['a2'],
+            'b0': NOMINAL_PLANT['b0'], 'p': 1 / NOMINAL_PLANT['b0']}
+    bump = np.exp(-((t - 1) / 0.1)**2)
+    outputs = {}
+    for key, value in true.items():
+        path = start + (end - start) * t / 2
+        if excursion is not None:
+            path = path + excursion * bump
+        outputs[f'{key}_hat'] = value * path
+    return response(t, outputs)
 
 
 def test_tracking_draws_angle_reference_and_setpoint(runs):
@@ -153,19 +194,28 @@ def test_voltage_decay_is_the_current_loops_time_constant(runs):
     tau = NOMINAL_PHYSICAL['L'] / NOMINAL_GAINS['kp']
     assert 0.5 * tau < decay < 1.5 * tau
     fig = plot_voltage(runs.adaptive, runs.step_detail)
-    close = fig.axes[1]
-    texts = ' '.join(legend_texts(close))
-    assert f'1/e in {1e3 * decay:.1f} ms' in texts
+    whole, close, lag, _ = fig.axes
+    # The 1/e band is on the current error's axis, not the voltage's.
+    texts = ' '.join(legend_texts(lag))
+    assert f'1/e of it in {1e3 * decay:.1f} ms' in texts
     assert '$L/k_p$' in texts
+    assert '[A]' in lag.get_ylabel() and 'i_{ref} - i' in lag.get_ylabel()
+    assert not any('1/e' in text for text in legend_texts(close))
+    assert line_with(lag, error)
+    level = [line for line in lag.get_lines()
+             if np.allclose(np.abs(line.get_ydata()),
+                            np.abs(error[peak]) / np.e)]
+    assert level, 'the 1/e level of the peak is drawn'
 
 
 def test_voltage_marks_spikes_and_zooms_on_the_step(runs):
     resp = runs.adaptive
     fig = plot_voltage(resp, runs.step_detail, drive_limit=DRIVE_LIMIT)
     check_labelled(fig)
-    whole, close, setpoint = fig.axes
+    whole, close, lag, setpoint = fig.axes
     assert '[V]' in whole.get_ylabel() and '[s]' in whole.get_xlabel()
-    assert '[ms]' in close.get_xlabel() and '[rad]' in setpoint.get_ylabel()
+    assert '[ms]' in lag.get_xlabel() and '[rad]' in setpoint.get_ylabel()
+    assert close.get_xlabel() == ''          # shared with the panel below
     u = np.asarray(resp.outputs['u'])
     assert line_with(whole, u), 'the whole voltage record is drawn'
     low, high = whole.get_ylim()
@@ -221,8 +271,66 @@ def test_estimates_against_true_values_and_why_they_differ(runs):
         low, high = ax.get_ylim()
         assert low < value < high
         assert any(f'{value:.4g}' in text for text in legend_texts(ax))
-    note = fig.get_supxlabel()
-    assert 'expected' in note and 'persistently exciting' in note
+    assert fig.get_supxlabel() == estimates_caption(resp, NOMINAL_PLANT)
+
+
+def percent(fraction):
+    value = 100 * fraction
+    return f'{value:.3g} %' if value >= 1 else f'{value:.2g} %'
+
+
+@pytest.mark.parametrize('which', ['half', 'nominal'])
+def test_estimates_caption_is_written_from_the_data(which, runs,
+                                                    nominal_runs):
+    resp = (runs if which == 'half' else nominal_runs).adaptive
+    caption = estimates_caption(resp)
+    travel = estimate_travel(resp)
+    true = {'a1': NOMINAL_PLANT['a1'], 'a2': NOMINAL_PLANT['a2'],
+            'b0': NOMINAL_PLANT['b0'], 'p': 1 / NOMINAL_PLANT['b0']}
+    flat = ' '.join(caption.split())
+    for t in travel:
+        estimate = np.asarray(resp.outputs[f'{t.name}_hat'])
+        scale = abs(true[t.name])
+        assert t.start == pytest.approx(abs(estimate[0] - true[t.name])
+                                        / scale)
+        assert t.end == pytest.approx(abs(estimate[-1] - true[t.name])
+                                      / scale)
+        assert t.excursion == pytest.approx(
+            np.max(np.abs(estimate - estimate[0])) / scale)
+        assert (f'{t.name} {percent(t.start)} -> {percent(t.end)} '
+                f'({percent(t.excursion)})') in flat
+    if which == 'nominal':
+        assert 'start at the true values' in flat
+        for claim in ('far', 'persistently', 'adaptation gain'):
+            assert claim not in flat
+    else:
+        # Half the true values: a2 and b0 barely move, p moves and comes
+        # back; both causes are named, each beside the estimates it fits.
+        assert all(t.end > 0.4 for t in travel)
+        assert 'start at the true values' not in flat
+        assert 'persistently exciting' in flat and 'adaptation gain' in flat
+        assert 'to make the tracking error vanish' in flat
+
+
+def test_estimates_caption_names_only_the_causes_the_data_shows():
+    converging = ' '.join(estimates_caption(
+        estimates_response(0.5, 1.0)).split())
+    assert 'a1, a2, b0 and p converge, to within 0 %' in converging
+    for claim in ('persistently', 'adaptation gain', 'vanish'):
+        assert claim not in converging
+    still = ' '.join(estimates_caption(
+        estimates_response(0.5, 0.5)).split())
+    assert 'barely move' in still and 'adaptation gain' in still
+    assert 'persistently' not in still
+    wandering = ' '.join(estimates_caption(
+        estimates_response(0.5, 0.5, excursion=0.3)).split())
+    assert 'persistently exciting' in wandering
+    assert 'adaptation gain' not in wandering
+    at_truth = ' '.join(estimates_caption(
+        estimates_response(1.0, 1.0)).split())
+    assert 'start at the true values and end within 0 %' in at_truth
+
+
 
 
 def test_comparison_one_line_per_loop(runs):
@@ -297,8 +405,9 @@ def test_paper_figures_makes_all_eight(runs):
     for fig in figures.values():
         check_labelled(fig)
         assert any('[s]' in ax.get_xlabel() for ax in fig.axes)
-    # Figure 4 has the resolved step.
-    assert len(figures['4_voltage'].axes) == 3
+    # Figure 4 has the resolved step: voltage and current error (and the
+    # set-point's right axis).
+    assert len(figures['4_voltage'].axes) == 4
 
 
 def test_lyapunov_of_one_loop_that_never_rises_says_so(runs):
@@ -307,3 +416,57 @@ def test_lyapunov_of_one_loop_that_never_rises_says_so(runs):
     rises = fig.axes[1]
     assert 'never rises' in ' '.join(t.get_text() for t in rises.texts)
     assert legend_texts(rises) == ['ideal current: never rises']
+
+
+def test_tracking_keeps_the_horizontal_line_off_the_frame():
+    t = np.linspace(0, 2, 401)
+    theta = 1.5 * (1 - np.exp(-3 * t))          # up to 1.5, below pi/2
+    fig = plot_tracking(response(t, {'theta': theta, 'yr': theta}, 1.5))
+    ax, = fig.axes
+    low, high = ax.get_ylim()
+    horizontal = [line for line in ax.get_lines()
+                  if np.allclose(line.get_ydata(), np.pi / 2)]
+    assert len(horizontal) == 1
+    assert high - np.pi / 2 > 0.03 * (high - low)
+    # -pi/2 is far from the curves: not drawn, the curves not squeezed.
+    assert low > -0.5
+
+
+def test_voltage_spikes_and_labels_are_whole_and_not_hidden(runs):
+    fig = plot_voltage(runs.adaptive, runs.step_detail,
+                       drive_limit=DRIVE_LIMIT)
+    fig.canvas.draw()
+    whole = fig.axes[0]
+    frame = whole.get_window_extent()
+    legends = [ax.get_legend().get_window_extent() for ax in fig.axes
+               if ax.get_legend() is not None]
+    spikes, = [line for line in whole.get_lines()
+               if line.get_marker() == 'o']
+    assert not spikes.get_clip_on()
+    points = whole.transData.transform(spikes.get_xydata())
+    assert len(points) >= 2                    # at t = 0 and at the step
+    for x, y in points:
+        assert frame.y0 < y < frame.y1
+        assert not any(box.contains(x, y) for box in legends)
+    labels = [text for text in whole.texts if text.get_text().endswith(' V')]
+    assert len(labels) == len(points)
+    for label in labels:
+        box = label.get_window_extent()
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1
+        assert frame.y0 <= box.y0 and box.y1 <= frame.y1
+        assert not any(box.overlaps(legend) for legend in legends)
+
+
+def test_lyapunov_marker_at_the_start_is_inside_the_axes(runs):
+    fig = plot_lyapunov({'motor and PI loop': runs.adaptive})
+    level = fig.axes[0]
+    start, end = level.get_xlim()
+    t = np.asarray(runs.adaptive.time)
+    assert start < t[0] and end == t[-1]
+    fig.canvas.draw()
+    frame = level.get_window_extent()
+    marks = [line for line in level.get_lines()
+             if line.get_marker() == '^' and len(line.get_xdata())]
+    x0 = level.transData.transform((t[0], 0))[0]
+    size = max(line.get_markersize() for line in marks) * fig.dpi / 72
+    assert x0 - size / 2 >= frame.x0

@@ -1,5 +1,7 @@
 """python-control's linear tools on the loops: rest points, loop gains."""
 
+import warnings
+
 import control as ct
 import numpy as np
 import pytest
@@ -110,3 +112,60 @@ def test_bad_cuts_are_refused():
     with pytest.raises(ValueError, match='rest'):
         systems.rest_point(systems.adaptive_loop(), 1.0,
                            estimates={'a2': 1.0})
+
+
+ESTIMATE_STATES = {f'adaptive_law_{name}'
+                   for name in blocks.ESTIMATE_SIGNALS}
+
+
+def test_adaptive_linearization_has_integrators_unless_held():
+    loop = systems.adaptive_loop()
+    free = systems.linearize_loop(loop)
+    held = systems.linearize_loop(loop, hold_estimates=True)
+    assert ESTIMATE_STATES <= set(free.state_labels)
+    assert not ESTIMATE_STATES & set(held.state_labels)
+    assert set(held.state_labels) == set(free.state_labels) - \
+        ESTIMATE_STATES
+    # The estimates integrate: four poles at s = 0, no final value.
+    assert np.sum(np.abs(free.poles()) < 1e-9) == 4
+    assert not np.isfinite(
+        ct.step_info(free['theta', 'v'])['SettlingTime'])
+    # Held, the loop is asymptotically stable and the angle follows v.
+    assert np.max(held.poles().real) < 0
+    info = ct.step_info(held['theta', 'v'])
+    assert all(np.isfinite(value) for value in info.values())
+    assert info['SteadyStateValue'] == pytest.approx(1.0, rel=1e-6)
+    # The held states' rows of A are the whole loop's, estimates removed.
+    keep = [free.state_labels.index(label) for label in held.state_labels]
+    np.testing.assert_array_equal(held.A, free.A[np.ix_(keep, keep)])
+
+
+def test_hold_estimates_changes_nothing_without_an_adaptive_law():
+    pid = systems.pid_loop()
+    np.testing.assert_array_equal(
+        systems.linearize_loop(pid, hold_estimates=True).A,
+        systems.linearize_loop(pid).A)
+
+
+@pytest.mark.parametrize('theta0', [0.0, 1.0])
+@pytest.mark.parametrize('hold', [False, True])
+def test_margin_of_the_adaptive_loop_gain_runs_without_warnings(theta0,
+                                                                 hold):
+    L = systems.loop_gain(systems.adaptive_loop(), 'i_ref', theta0,
+                          hold_estimates=hold)
+    assert bool(ESTIMATE_STATES & set(L.state_labels)) == (
+        theta0 != 0 and not hold)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        gm, pm, wcg, wcp = ct.margin(L)
+    assert pm > 0 and wcp > 0
+
+
+def test_states_the_return_does_not_see_leave_the_gain_unchanged():
+    # At theta0 = 0 the estimates are dropped as unseen: the frequency
+    # response is the same as with them held.
+    loop = systems.adaptive_loop()
+    L = systems.loop_gain(loop, 'i_ref', 0.0)
+    held = systems.loop_gain(loop, 'i_ref', 0.0, hold_estimates=True)
+    w = 1j * np.logspace(-1, 4, 11)
+    np.testing.assert_allclose(L(w), held(w), rtol=1e-12)

@@ -6,7 +6,7 @@ import pytest
 
 import systems
 from systems import metrics
-from systems.metrics import lyapunov_rises
+from systems.metrics import identity_residual, lyapunov_rises
 
 
 def response(t, theta, yr, v, i=None, u=None):
@@ -135,3 +135,51 @@ def test_settling_and_overshoot_are_step_infos_on_the_move():
     assert m['overshoot'] == pytest.approx(info['Overshoot'])
     assert m['overshoot'] == pytest.approx(
         100 * np.exp(-np.pi * zeta / np.sqrt(1 - zeta**2)), rel=1e-3)
+
+
+def test_metrics_give_the_last_move_and_move_metrics_each_move():
+    """What the README says: settling time and overshoot of the last move
+    from `metrics`, of every move from `move_metrics`."""
+    tau = 0.2
+    t = np.linspace(0, 8, 8001)
+    v = np.where(t < 4, 1.0, -1.0)
+    # First move: a first-order lag (no overshoot); second: underdamped,
+    # overshooting by exp(-pi a/w) of its size.
+    a, w, s = 2.0, 4.0, np.clip(t - 4, 0, None)
+    second = -1 + 2 * np.exp(-a * s) * (np.cos(w * s)
+                                        + a / w * np.sin(w * s))
+    theta = np.where(t < 4, 1 - np.exp(-t / tau), second)
+    resp = response(t, theta, v, v)
+    each = systems.move_metrics(resp)
+    assert len(each) == 2
+    assert each[0]['settling_time'] == pytest.approx(tau * np.log(50),
+                                                     abs=2e-3)
+    assert each[0]['overshoot'] == 0.0
+    assert each[1]['overshoot'] == pytest.approx(
+        100 * np.exp(-np.pi * a / w), rel=1e-3)
+    last = metrics(resp)
+    for key in ('settling_time', 'overshoot'):
+        assert last[key] == pytest.approx(each[-1][key], abs=1e-12)
+        assert last[key] != pytest.approx(each[0][key])
+
+
+def test_identity_residual_is_relative_to_v2_at_the_start():
+    t = np.linspace(0, 1, 11)
+    V = 4.0 * np.exp(-t)
+    exact = 4.0 - V                           # what V2 dissipated
+    outputs = np.vstack([V, exact + 0.002 * np.sin(np.pi * t)])
+    resp = ct.TimeResponseData(t, outputs, None, np.zeros((1, t.size)),
+                               output_labels=['V', 'dissipated'],
+                               input_labels=['v'])
+    assert identity_residual(resp) == pytest.approx(0.002 / 4.0)
+
+
+def test_identity_residual_from_v2_zero_is_absolute_only():
+    t = np.linspace(0, 1, 11)
+    outputs = np.vstack([np.zeros_like(t), 1e-15 * t])
+    resp = ct.TimeResponseData(t, outputs, None, np.zeros((1, t.size)),
+                               output_labels=['V', 'dissipated'],
+                               input_labels=['v'])
+    assert identity_residual(resp, relative=False) == pytest.approx(1e-15)
+    with pytest.raises(ValueError, match='relative=False'):
+        identity_residual(resp)

@@ -8,6 +8,7 @@ blocks and signals that exist, and says nothing of how long a run takes
 
 import ast
 import importlib
+import importlib.metadata
 import re
 from pathlib import Path
 
@@ -16,10 +17,11 @@ import matplotlib.lines
 import nbformat
 import numpy as np
 import pytest
-from nbclient import NotebookClient
 
 import blocks
 import systems
+
+from .conftest import execute, executed_notebook
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / 'notebooks').glob('*.ipynb'))
 
@@ -155,15 +157,23 @@ def test_the_name_check_catches_a_missing_name(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_executes(path):
-    notebook = nbformat.read(path, as_version=4)
-    # A cell error raises CellExecutionError, naming the cell and the
-    # traceback; 300 s per cell is a hang guard, not a budget.
-    NotebookClient(notebook, timeout=300, kernel_name='python3',
-                   resources={'metadata': {'path': str(path.parent)}}
-                   ).execute()
+    executed_notebook(path)
 
 
-def test_there_are_four_notebooks():
+def test_a_cell_that_does_not_finish_fails_naming_the_cause(tmp_path):
+    notebook = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell('import time\ntime.sleep(60)')])
+    path = tmp_path / 'sleeps.ipynb'
+    nbformat.write(notebook, path)
+    with pytest.raises(pytest.fail.Exception,
+                       match=r'sleeps.ipynb: a cell ran longer than 1 s: '
+                             r'(most likely the ipykernel 7 hang|a cell that '
+                             r'became that slow)'):
+        execute(path, timeout=1)
+
+
+def test_the_notebooks_are_all_there():
     assert [p.name for p in NOTEBOOKS] == [
         '01_paper_reproduction.ipynb', '02_adaptive_vs_pid.ipynb',
-        '03_inside_the_design.ipynb', '04_robustness.ipynb']
+        '03_inside_the_design.ipynb', '04_robustness.ipynb',
+        '05_requirements_and_the_worst_plant.ipynb']

@@ -4,10 +4,15 @@ The grid (21 variants of payload, friction and winding resistance), the
 scenario (two passes over the operating range, see
 `systems.studies.REPEATED_MOVES`) and the measurements are those of
 `systems.studies`; ``python -m systems.studies`` regenerates the table of
-the README.  Both loops track the same reference trajectory; the adaptive
+the README.  The loops track the same reference trajectory; the adaptive
 loop starts from the nominal model's estimates, the PID keeps its nominal
-tuning.  Thresholds below come from the measured numbers quoted beside
-them (LSODA, rtol 1e-6, atol 1e-8).
+tuning.
+
+The first part is a test suite on `systems.verify`: requirements with
+signed margins (`systems.requirements`), those each loop meets on every
+variant, and those it does not meet documented as known limits.  The
+second compares the loops on the study's records.  Thresholds come from
+the measured numbers quoted beside them (rtol 1e-6, atol 1e-8).
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -16,7 +21,16 @@ import numpy as np
 import pytest
 
 import systems
-from systems.studies import STUDY_NAME, pass_ratio, run_study, study_grid
+from systems.requirements import always, overshoot, peak, tracks, within
+from systems.studies import (
+    REPEATED_HOLD,
+    REPEATED_MOVES,
+    STUDY_NAME,
+    STUDY_TOLERANCES,
+    pass_ratio,
+    run_study,
+    study_grid,
+)
 
 GRID = study_grid()
 LABELS = [variant.label for variant in GRID]
@@ -51,36 +65,120 @@ def test_the_grid_has_at_least_twenty_cases():
     assert len(GRID) >= 20 and len(set(LABELS)) == len(LABELS)
 
 
-@pytest.mark.parametrize('label', LABELS)
-def test_adaptive_loop_converges_with_bounded_signals(study, label):
-    m = study['adaptive'][label]
-    # What the design guarantees: the tracking error converges.  Within
-    # the 3 s of the last move it decays at least tenfold from that move's
-    # largest error (measured: by 19 times or more) to below 2e-3 rad
-    # (measured: 3e-6 to 1.6e-3, the light arm slowest), and the angle
-    # settles in the 2 % band in under 2 s (measured: at most 1.54 s).
-    assert m['final_error'] < 0.1 * m['move_max_error'][-1]
-    assert m['final_error'] < 2e-3
-    assert m['settling_time'] < 2.0
-    # Bounded: measured largest error 0.30 rad (payload x3, first pass),
-    # peak current 14.8 A (payload x3: a 24 V drive, 4.8 A at stall, would
-    # saturate there, see the robustness notebook).
-    assert m['max_abs_error'] < 0.5
-    assert m['peak_current'] < 20.0
+# -- requirements over the grid (systems.verify) ------------------------------
+
+TIMEPTS, V = systems.setpoint_steps(REPEATED_MOVES, REPEATED_HOLD)
+END = TIMEPTS[-1]
+
+#: What a drive and the application ask, checked on every loop and variant;
+#: margins on the 0.5 ms grid of `systems.verify`.
+REQUIREMENTS = {
+    # The design's guarantee: the error converges (the last 0.5 s).
+    'converges to 2.5 mrad': always(within('theta', 2.5e-3, of='yr'),
+                                    END - 0.5, END),
+    # The last move (-1 -> 0.5 rad) settles within 2 % of its size in 2 s.
+    'settles to 0.03 rad in 2 s': always(within('theta', 0.03, of='v'),
+                                         END - 1.0, END),
+    'error within 0.5 rad': tracks(0.5),
+    'error within 0.75 rad': tracks(0.75),
+    'current within 20 A': peak('i', 20.0),
+    'overshoot within 5 %': overshoot(5.0),
+    # Known limits (see the tests below): a 10 A, 24 V drive.
+    'a 10 A drive': peak('i', 10.0),
+    'a 24 V drive': peak('u', 24.0),
+}
+
+#: The requirements each loop meets on every variant (measured margins in
+#: the report's summary, printed by test_the_report_is_printed).
+MET = {
+    'adaptive': ['converges to 2.5 mrad', 'settles to 0.03 rad in 2 s',
+                 'error within 0.5 rad', 'current within 20 A',
+                 'overshoot within 5 %'],
+    'pid': ['converges to 2.5 mrad', 'settles to 0.03 rad in 2 s',
+            'error within 0.75 rad', 'current within 20 A'],
+    'frozen': ['error within 0.5 rad', 'current within 20 A'],
+    'pid_ff': ['settles to 0.03 rad in 2 s', 'error within 0.5 rad',
+               'current within 20 A', 'overshoot within 5 %'],
+}
+
+
+@pytest.fixture(scope='module')
+def report():
+    loops = {'adaptive': systems.adaptive_loop(monitor=False),
+             'pid': systems.pid_loop(),
+             'frozen': systems.adaptive_loop(adapt=False, monitor=False),
+             'pid_ff': systems.feedforward_pid_loop()}
+    return systems.verify(loops, GRID, TIMEPTS, V, REQUIREMENTS,
+                          solve_ivp_kwargs=STUDY_TOLERANCES)
+
+
+def test_the_report_is_printed(report):
+    print(report.summary(failures=0))
+    assert report.margins.shape == (4, len(GRID), len(REQUIREMENTS))
 
 
 @pytest.mark.parametrize('label', LABELS)
-def test_pid_loop_converges_with_its_nominal_tuning(study, label):
-    m = study['pid'][label]
-    # Integral action: the error dies out on every variant (measured:
-    # 2.3e-4 to 2.0e-3 rad over the last 0.5 s, settled in the 2 % band
-    # within 1.70 s).
-    assert m['final_error'] < 2.5e-3
-    assert m['settling_time'] < 2.0
-    # Recorded: its largest error grows with payload, 0.49 rad (no
-    # payload) to 0.66 rad (three times).
-    assert 0.4 < m['max_abs_error'] < 0.75
+@pytest.mark.parametrize('loop, requirement', [
+    (loop, name) for loop, names in MET.items() for name in names])
+def test_requirements_each_loop_meets(report, loop, requirement, label):
+    check = report.check(loop, label, requirement)
+    assert check.passed, check
 
+
+def payload(label):
+    return GRID[LABELS.index(label)].factors.get('payload', 1)
+
+
+def test_known_limit_a_10_amp_24_volt_drive(report):
+    """Documented, not hidden: the drive the adaptive loop asks for.
+
+    With three times the payload the adaptive loop asks for 15.7 A on the
+    0.5 ms grid (14.8 A on the study's 5 ms samples: the peak falls
+    between them) and over 100 V; a 24 V drive would saturate (see the
+    robustness notebook).  On the nominal plant it asks for 0.7 V more
+    than 24 V, at the start of the first move (estimates off the plant's);
+    the lighter arms stay within it.
+    """
+    for label in LABELS:
+        current = report.check('adaptive', label, 'a 10 A drive')
+        voltage = report.check('adaptive', label, 'a 24 V drive')
+        print(current, '|', voltage)
+        assert current.passed == (payload(label) < 3), current
+        if payload(label) >= 2:
+            assert voltage.margin < -50, voltage
+        if payload(label) <= 0.5:
+            assert voltage.passed, voltage
+    assert not report.check('adaptive', 'nominal', 'a 24 V drive').passed
+
+
+def test_known_weakness_light_arm_with_a_finite_current_loop():
+    """Documented, not hidden: no payload, the notes' five-move scenario.
+
+    The arm is 3.3 times lighter in inertia than the model says, so the
+    law's gain estimate p_hat starts 3.3 times too high.  Through the
+    1 ms lag of the nominal current loop (kp = 25 V/A) the loop then
+    oscillates near horizontal (measured: largest error 0.32 rad, 18 A);
+    with an ideal current, the design's assumption, the same case
+    converges (largest error 0.032 rad).  A faster current loop
+    (kp = 100 V/A) also copes.
+    """
+    timepts, v = systems.setpoint_steps([0.5, 1.5, 2.5, -1.0, 0.0], 4.0)
+    light = systems.physical_variant(payload=0)
+    arm_only = {k: light[k] for k in ('a1', 'a2', 'b0')}
+    requirements = {'tracks to 0.1 rad after 1.5 s': tracks(0.1, after=1.5),
+                    'error within 0.2 rad': tracks(0.2)}
+    tol = {'solve_ivp_kwargs': STUDY_TOLERANCES}
+    full = systems.verify({'motor': systems.adaptive_loop(monitor=False)},
+                          [light], timepts, v, requirements, **tol)
+    ideal = systems.verify({'ideal': systems.adaptive_loop(True,
+                                                           monitor=False)},
+                           [arm_only], timepts, v, requirements, **tol)
+    print(full.summary(), ideal.summary(), sep='\n')
+    assert not any(c.passed for c in full.checks())
+    assert ideal.passed
+
+
+# -- the comparison: adaptive against PID, from the study's records ----------
 
 @pytest.mark.parametrize('label', LABELS)
 def test_adaptive_error_is_below_the_pids_on_every_variant(study, label):
@@ -146,33 +244,6 @@ def test_the_adaptive_loop_learns_where_the_model_was_most_wrong(study):
     assert max(ratios.values()) < 1.25
     for label in LABELS:
         assert pass_ratio(study['pid'][label]) == pytest.approx(1, abs=1e-3)
-
-
-def test_known_weakness_light_arm_with_a_finite_current_loop():
-    """Documented, not hidden: no payload, the notes' five-move scenario.
-
-    The arm is 3.3 times lighter in inertia than the model says, so the
-    law's gain estimate p_hat starts 3.3 times too high.  Through the
-    1 ms lag of the nominal current loop (kp = 25 V/A) the loop then
-    oscillates near horizontal (measured: largest error 0.32 rad, 18 A);
-    with an ideal current, the design's assumption, the same case
-    converges (largest error 0.032 rad).  A faster current loop
-    (kp = 100 V/A) also copes.
-    """
-    timepts, v = systems.setpoint_steps([0.5, 1.5, 2.5, -1.0, 0.0], 4.0)
-    light = systems.physical_variant(payload=0)
-    arm_only = {k: light[k] for k in ('a1', 'a2', 'b0')}
-    tol = {'solve_ivp_kwargs': systems.studies.STUDY_TOLERANCES}
-    full = systems.simulate(systems.adaptive_loop(monitor=False), timepts, v,
-                            params=light, **tol)
-    ideal = systems.simulate(systems.adaptive_loop(True, monitor=False),
-                             timepts, v, params=arm_only, **tol)
-    full_m, ideal_m = systems.metrics(full), systems.metrics(ideal)
-    print(f"light arm: full loop max error {full_m['max_abs_error']:.3f} "
-          f"rad, peak {full_m['peak_current']:.1f} A; ideal current "
-          f"{ideal_m['max_abs_error']:.3f} rad")
-    assert full_m['max_abs_error'] > 0.2 and full_m['peak_current'] > 10
-    assert ideal_m['max_abs_error'] < 0.05
 
 
 # -- the causes apart: adaptation and feed-forward, one block swapped ---------

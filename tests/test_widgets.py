@@ -1,5 +1,6 @@
 """The notebooks' sliders: each callback redraws what its lesson shows."""
 
+import re
 import sys
 
 import matplotlib.pyplot as plt
@@ -121,3 +122,49 @@ def test_interact_gives_a_slider_or_the_figure(monkeypatch):
     assert widgets.interact(widgets.payload_explorer()).__class__.__name__ \
         == 'Figure'
     plt.close('all')
+
+
+@pytest.mark.parametrize('step, decimals', [(0.001, 3), (0.25, 2), (0.5, 1),
+                                            (2.0, 0), (10.0, 0), (1e-4, 4)])
+def test_readout_format_has_the_decimals_of_the_step(step, decimals):
+    assert widgets.readout_format(step) == f'.{decimals}f'
+
+
+def test_every_slider_reads_each_step_differently(case):
+    _, explorer = case
+    spec = explorer.slider
+    steps = np.arange(spec.min, spec.max + spec.step / 2, spec.step)
+    shown = [format(value, spec.readout_format) for value in steps]
+    assert len(set(shown)) == len(shown), shown
+    # The readout shows the value itself, not a rounded neighbour.
+    assert all(float(text) == pytest.approx(value)
+               for text, value in zip(shown, steps, strict=True))
+
+
+def test_interact_gives_the_slider_its_readout_format():
+    ipywidgets = pytest.importorskip('ipywidgets')
+    box = widgets.interact(widgets.sensor_noise_explorer())
+    slider = box.children[0]
+    assert isinstance(slider, ipywidgets.FloatSlider)
+    assert slider.readout_format == '.3f'
+    assert format(slider.value, slider.readout_format) == '0.002'
+    plt.close('all')
+
+
+def test_noise_spread_is_measured_after_the_move_settled():
+    explorer = widgets.sensor_noise_explorer()
+    start, end = widgets.NOISE_WINDOW
+    assert 0 < start < end <= widgets.NOISE_HOLD
+    window = f'over {start:g}-{end:g} s'
+    spreads = {}
+    for noise_std in (0.0, 0.002):
+        explorer.update(noise_std)
+        title = explorer.figure.axes[0].get_title()
+        assert window in title
+        spreads[noise_std] = [float(x) for x in
+                              re.findall(r'(\d+\.\d+) A', title)]
+    # Without noise nothing is left of the move in the window; with
+    # 0.002 rad the spread is the noise's, tenths of an ampere.
+    assert spreads[0.0] == [0.0, 0.0]
+    assert min(spreads[0.002]) > 0.1
+    plt.close(explorer.figure)

@@ -11,6 +11,8 @@ into the text of a Python module that numba compiles and caches:
   come from its one call); into ``y``, the loop's outputs;
 * ``rhs`` and ``jacobian``: CVODE's callbacks (a forward-difference
   Jacobian, one right-hand side per column, as SUNDIALS' own);
+* ``odeint_rhs`` and ``odeint_jacobian``: the same for
+  `scipy.integrate.odeint` (LSODA), called from its Fortran loop;
 * ``outputs``: the loop's outputs at every reported time.
 
 Parameters live in the run's buffer (``p``), so new values never change
@@ -22,13 +24,39 @@ feedthrough, makes the loop `NotCompiledError`.
 import hashlib
 import importlib
 import textwrap
+from typing import NamedTuple
 
 from systems import fast
 
 from . import NotCompiledError
 from .kernels import sources_digest
 
-__all__ = ['Plan', 'plan', 'source', 'importable']
+__all__ = ['Plan', 'Call', 'plan', 'source', 'importable']
+
+
+class Call(NamedTuple):
+    """One kernel function the generated module calls, and what it must
+    return (`systems.compiled.failures` checks it alone).
+
+    Attributes
+    ----------
+    block : str
+        The block's name.
+    role : str
+        'output', 'update' or 'output_and_update'.
+    function : callable
+    nargs : int
+        Its argument count (``t`` included).
+    returns : tuple of (str, int)
+        What it returns: ``(('outputs', ny),)``, ``(('derivatives', nx),)``
+        or both, for output_and_update, as a pair of tuples.
+    """
+
+    block: str
+    role: str
+    function: object
+    nargs: int
+    returns: tuple
 
 
 class Plan:
@@ -39,6 +67,8 @@ class Plan:
     kernels : list of (str, function)
         The generated module's name and the Python function, per kernel
         function used.
+    calls : list of Call
+        The same kernel functions, with their blocks and return counts.
     lines : list of str
         The body of ``evaluate``.
     updates : list of str
@@ -50,12 +80,14 @@ class Plan:
     offsets : list of int
         Where each block's packed parameters start in it.
     digest : str
-        Hash of the text and the kernels' sources: the module's name.
+        Hash of the text, the kernels' identities and the toolbox's
+        compiled sources (`kernels.sources_digest`): the module's name.
     """
 
     def __init__(self, loop):
         self.loop = loop
         self.kernels, self.lines, self.offsets = [], [], []
+        self.calls = []
         self.updates, self.outputs = [], []
         self.nparams, self.digest = 0, None
 
@@ -131,25 +163,37 @@ def _block_lines(result, block, names, lines, updates):
     def call(role, arguments):
         name = f"k{i}_{role}"
         result.kernels.append((name, getattr(kernel, role)))
+        returns = {'output': (('outputs', len(outputs)),),
+                   'update': (('derivatives', len(derivatives)),)}.get(
+            role, (('outputs', len(outputs)),
+                   ('derivatives', len(derivatives))))
+        result.calls.append(Call(block.name, role, getattr(kernel, role),
+                                 1 + len(arguments), returns))
         return f"{name}(t, {', '.join(arguments)})"
 
     lines.append(f"# block {i}: '{block.name}'")
     if kernel.output_and_update is not None:
-        lines.append(f"r{i} = " + call('output_and_update',
-                                      [*states, *reading, *params]))
-        lines += [f"{s} = r{i}[0][{k}]" for k, s in enumerate(outputs)]
-        updates += [f"{d} = r{i}[1][{k}]" for k, d in enumerate(derivatives)]
+        lines.append(f"o{i}, d{i} = " + call('output_and_update',
+                                             [*states, *reading, *params]))
+        lines.append(_unpacked(outputs, f"o{i}"))
+        updates.append(_unpacked(derivatives, f"d{i}"))
         return
     if kernel.output is None:
         lines += [f"{s} = {states[k]}" for k, s in enumerate(outputs)]
     else:
-        lines.append(f"o{i} = " + call('output', [
-            *states, *(reading if kernel.feedthrough else ()), *params]))
-        lines += [f"{s} = o{i}[{k}]" for k, s in enumerate(outputs)]
+        lines.append(_unpacked(outputs, call('output', [
+            *states, *(reading if kernel.feedthrough else ()), *params])))
     if kernel.update is not None:
-        updates.append(f"d{i} = " + call('update',
-                                         [*states, *reading, *params]))
-        updates += [f"{d} = d{i}[{k}]" for k, d in enumerate(derivatives)]
+        updates.append(_unpacked(derivatives, call(
+            'update', [*states, *reading, *params])))
+
+
+def _unpacked(targets, value):
+    """``a, b = value``: numba refuses a tuple of another length when it
+    compiles (`loop.compile_kernels` names the kernel)."""
+    if not targets:
+        return f"() = {value}"
+    return f"{', '.join(targets)}{',' if len(targets) == 1 else ''} = {value}"
 
 
 _TEMPLATE = '''\
@@ -202,7 +246,7 @@ def rhs(t, y, ydot, data):
     rhs_into(t, runtime.array_of(data, 0, y, N), dx, buffer)
     for i in range(N):
         if not abs(dx[i]) < np.inf:
-            buffer[3] += 1.0
+            buffer[runtime.NOT_FINITE] += 1.0
             return 1
     return 0
 
@@ -230,7 +274,7 @@ def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
         for i in range(N):
             Jd[i + j * N] = (fj[i] - f0[i]) * inverse
             if not abs(Jd[i + j * N]) < np.inf:
-                buffer[3] += 1.0
+                buffer[runtime.NOT_FINITE] += 1.0
                 return 1
     return 0
 
@@ -247,6 +291,42 @@ def outputs(times, X, buffer, Y):
         evaluate(times[j], X[j], p, u, dx, y, False, True)
         for i in range(Y.shape[0]):
             Y[i, j] = y[i]
+
+
+@njit(cache={cache}, error_model='numpy')
+def odeint_rhs(t, x, buffer, dx):
+    # scipy.integrate.odeint's right-hand side (tfirst=True), into `dx`
+    # (given back: odeint copies it; boxing an array given costs less than
+    # a new one).  A derivative that is not finite is counted in the
+    # buffer, for the error the run ends with (LSODA has no recoverable
+    # failure).
+    rhs_into(t, x, dx, buffer)
+    for i in range(N):
+        if not abs(dx[i]) < np.inf:
+            buffer[runtime.NOT_FINITE] += 1.0
+            break
+    return dx
+
+
+@njit(cache={cache}, error_model='numpy')
+def odeint_jacobian(t, x, buffer, f0):
+    # odeint's Dfun (tfirst=True, col_deriv=True: row j holds column j of
+    # the Jacobian), forward differences with the increments of `jacobian`;
+    # `f0` (odeint_rhs's `dx`) is free between calls.
+    fj = np.empty(N)
+    rhs_into(t, x, f0, buffer)
+    work = x.copy()
+    J = np.empty((N, N))
+    for j in range(N):
+        xj = x[j]
+        increment = 1.4901161193847656e-08 * max(abs(xj), 1e-5)
+        work[j] = xj + increment
+        rhs_into(t, work, fj, buffer)
+        work[j] = xj
+        inverse = 1.0 / ((xj + increment) - xj)
+        for i in range(N):
+            J[j, i] = (fj[i] - f0[i]) * inverse
+    return J
 '''
 
 

@@ -1,26 +1,26 @@
 """A loop on the compiled path: its generated module and its runs.
 
 `compile_kernels(loop)` generates the loop's module (`codegen`), writes it
-to the cache folder under a name that hashes its text and every kernel's
-source, imports it (numba compiles it on the first import and loads it
-from its cache afterwards, in any process) and keeps it per loop object
+to the cache folder under a name that hashes its text, every kernel's
+identity (`blocks.identity`) and the toolbox's compiled sources, imports
+it (numba compiles it on the first import and loads it from its cache
+afterwards, in any process) and keeps it per loop object
 and per structure: new parameter values, set-points, time grids or
 initial states never recompile.
 """
 
-import importlib.util
-import os
-import pathlib
-import sys
-import tempfile
 import weakref
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
 
 import blocks
+from blocks import identity
+from systems.guard import solver_failure
 
-from . import codegen, kernels, runtime, sundials
+from . import codegen, runtime
+from .cache import cache_folder, module_for
 
 __all__ = ['KernelLoop', 'compile_kernels', 'cache_folder', 'Run']
 
@@ -28,58 +28,8 @@ _by_loop = weakref.WeakKeyDictionary()
 _by_digest = {}
 
 
-def cache_folder():
-    """Where generated modules (and numba's cache of them) are kept.
-
-    ``INTERLACED_CACHE`` if set, else ``~/.cache/interlaced`` (or the
-    system's temporary folder where the home folder is not writable).
-    """
-    given = os.environ.get('INTERLACED_CACHE')
-    folder = pathlib.Path(given) if given else \
-        pathlib.Path.home() / '.cache' / 'interlaced'
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        return folder
-    except OSError:
-        folder = pathlib.Path(tempfile.gettempdir()) / 'interlaced-cache'
-        folder.mkdir(parents=True, exist_ok=True)
-        return folder
-
-
-def _module(plan):
-    """Import (or build) the generated module of a plan."""
-    name = f"interlaced_loop_{plan.digest}"
-    if name in sys.modules:
-        return sys.modules[name]
-    kernels.register()
-    if all(codegen.importable(f) for _, f in plan.kernels):
-        path = cache_folder() / f"{name}.py"
-        if not path.exists():
-            text = codegen.source(plan)
-            handle, temporary = tempfile.mkstemp(dir=path.parent,
-                                                 suffix='.tmp')
-            with os.fdopen(handle, 'w') as file:
-                file.write(text)
-            os.replace(temporary, path)    # atomic: never half a module
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-        return module
-    module = type(sys)(name)
-    module.__dict__.update({f"_{k}": f for k, f in plan.kernels})
-    exec(compile(codegen.source(plan, injected=True), f"<{name}>", 'exec'),
-         module.__dict__)
-    sys.modules[name] = module
-    return module
-
-
-class Run:
-    """What one compiled run gives back.
+class Run(NamedTuple):
+    """What one compiled run gives back, by name.
 
     Attributes
     ----------
@@ -88,9 +38,9 @@ class Run:
     states : ndarray (n, m)
     outputs : ndarray (noutputs, m)
     status : str
-        A key of `runtime.STATUS`, or ``'solver'`` for a CVODE failure.
+        A key of `runtime.STATUS`, or ``'solver'`` for a solver failure.
     flag : int
-        CVODE's flag for a solver failure, else 0.
+        The solver's flag for a solver failure, else 0.
     t : float
         Time of a failure.
     state : int
@@ -98,40 +48,48 @@ class Run:
     value : float
         Its value there.
     steps, rhs_calls, jacobians : int
-        The steps taken and CVODE's counters.
+        The steps taken and the solver's counters.
     not_finite : int
-        Right-hand sides (or Jacobians) that were not finite, each refused
-        to CVODE as a recoverable failure.
+        Right-hand sides (or Jacobians) that were not finite.
+    message : str
+        The solver's own words on a failure ('' where it has none).
     """
 
-    def __init__(self, times, states, outputs, info, not_finite=0):
-        self.times, self.states, self.outputs = times, states, outputs
-        code = int(info[0])
-        names = {value: key for key, value in runtime.STATUS.items()}
-        self.status = names.get(code, 'solver')
-        self.flag = code if code < 0 else 0
-        self.t, self.state, self.value = (float(info[1]), int(info[2]),
-                                          float(info[3]))
-        self.steps, self.rhs_calls, self.jacobians = (
-            int(info[4]), int(info[5]), int(info[6]))
-        self.not_finite = int(not_finite)
+    times: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    status: str
+    flag: int
+    t: float
+    state: int
+    value: float
+    steps: int
+    rhs_calls: int
+    jacobians: int
+    not_finite: int
+    message: str = ''
+
+
+_STATUS_NAMES = {value: key for key, value in runtime.STATUS.items()}
 
 
 class KernelLoop:
     """A loop whose every block has a kernel, compiled with its diagram.
+
+    What its runs share, whatever the solver (`systems.routes`): the
+    packed parameters, the run's buffer, the outputs rebuilt, the
+    response and the failures as typed errors.
 
     Attributes
     ----------
     loop : InterconnectedSystem
     module : module
         The generated module (``evaluate``, ``rhs``, ``jacobian``,
-        ``outputs``).
+        ``outputs``, ``odeint_rhs``, ``odeint_jacobian``).
     """
 
     def __init__(self, loop, plan, module):
         self.loop, self.plan, self.module = loop, plan, module
-        self._functions, self._addresses, _ = sundials.load()
-        self._callbacks = (module.rhs.address, module.jacobian.address)
 
     def packed(self, params=None):
         """The packed parameter vector, python-control's merge applied.
@@ -148,45 +106,72 @@ class KernelLoop:
             P[offset:offset + len(values)] = values
         return P
 
-    def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
-            max_step=0.0, first_step=0.0, t_eval=None):
-        """Integrate once; see `runtime.integrate` and `Run`.
+    def run(self, timepts, inputs, x0, P, *, solver=None, **options):
+        """Integrate once with a compiled route's solver; a `Run`.
 
-        `inputs` is (ninputs, len(timepts)); `t_eval` (default `timepts`)
-        must start at ``timepts[0]``.
+        `solver` is a compiled route's name (``'CVODE'``, ``'odeint'``),
+        by default the fastest available here.  `inputs` is (ninputs,
+        len(timepts)); `options` are the solver's (``rtol``, ``atol``,
+        ``bounds``, ``budget``, ``max_step``, ``first_step``, ``t_eval``:
+        see `systems.routes`).
+        """
+        from systems import routes
+        route = routes.named(solver) if solver is not None else next(
+            r for r in routes.REGISTRY
+            if r.path == 'compiled' and r.missing() is None)
+        return route.prepare(self.loop).run(timepts, inputs, x0, P,
+                                            **options)
+
+    def buffer(self, timepts, inputs, P, t_eval=None, addresses=None):
+        """The time grid, the report times and the run's buffer.
+
+        `addresses` are the C functions CVODE's callbacks call (zeros for
+        a solver that calls the module's njit functions instead).
         """
         T = np.ascontiguousarray(timepts, dtype=float)
         t_eval = T if t_eval is None else np.ascontiguousarray(
             t_eval, dtype=float)
         U = np.ascontiguousarray(inputs, dtype=float).reshape(
             self.loop.ninputs, T.size)
-        buffer = runtime.pack_buffer(self._addresses, P, T, U)
-        X = np.empty((t_eval.size, self.loop.nstates))
-        info = np.zeros(len(runtime.INFO))
-        filled = runtime.integrate(
-            self._functions, *self._callbacks, buffer,
-            np.ascontiguousarray(x0, dtype=float), t_eval, float(T[-1]),
-            float(rtol), float(atol), float(max_step), float(first_step),
-            np.asarray(bounds, dtype=float), float(budget), X, info)
-        times, X = t_eval[:filled], X[:filled]
-        Y = np.empty((self.loop.noutputs, filled))
-        self.module.outputs(times, X, buffer, Y)
-        return Run(times, X.T, Y, info, buffer[3])
+        addresses = addresses or {'N_VGetArrayPointer': 0,
+                                  'SUNDenseMatrix_Data': 0}
+        return T, t_eval, runtime.pack_buffer(addresses, P, T, U)
 
-    @staticmethod
-    def failure(run):
-        """What went wrong in a run that is not done, in words."""
-        if run.status == 'setup':
-            return "CVODE could not be set up (out of memory?)"
-        meaning = sundials.FLAGS.get(run.flag, 'see the CVODE guide')
-        message = (f"CVODE failed at t = {run.t:.4g} s after {run.steps} "
-                   f"steps with flag {run.flag} ({meaning})")
-        if run.not_finite:
-            message += (f"; the right-hand side was not finite "
-                        f"{run.not_finite} times (a block divided by zero "
-                        "or returned inf or NaN: the other paths raise the "
-                        "block's own error there)")
-        return message
+    def result(self, times, X, buffer, info, message=''):
+        """The `Run` of states `X` (m, n) at `times`, info an `Info`."""
+        Y = np.empty((self.loop.noutputs, times.size))
+        self.module.outputs(times, X, buffer, Y)
+        return Run(times, X.T, Y, _STATUS_NAMES.get(info.status, 'solver'),
+                   info.status if info.status < 0 else 0, info.t,
+                   info.state, info.value, info.steps, info.rhs_calls,
+                   info.jacobians, int(buffer[runtime.NOT_FINITE]), message)
+
+    def outcome(self, result, run, params, guard, failure):
+        """The response of a `Run`, or its failure as the typed error.
+
+        `run` is the `systems.simulation.CheckedRun`, `guard` its
+        `DivergenceGuard` (its bounds and budget were the run's), and
+        `failure(result)` words a solver failure.
+        """
+        guard.steps = result.steps      # what it judged, as the others'
+        detail = (f"; its right-hand side was not finite "
+                  f"{result.not_finite} times (a block divided by zero or "
+                  "returned inf or NaN)" if result.not_finite else '')
+        if result.status in ('diverged', 'not finite'):
+            raise guard.divergence(result.t, result.state, result.value,
+                                   result.steps, detail)
+        if result.status == 'stalled':
+            raise guard.stall(result.t, result.steps, detail)
+        if result.status != 'done':
+            message = failure(result)
+            if result.not_finite:
+                message += (
+                    f"; the right-hand side was not finite "
+                    f"{result.not_finite} times (a block divided by zero "
+                    "or returned inf or NaN: the other paths raise the "
+                    "block's own error there)")
+            raise solver_failure(self.loop, message)
+        return self.response(result, run.v, params)
 
     def response(self, run, inputs, params):
         """The `TimeResponseData` of a run, as python-control labels it."""
@@ -205,20 +190,30 @@ class KernelLoop:
 def compile_kernels(loop):
     """The loop's `KernelLoop`, compiled once per loop structure.
 
+    A loop compiled before is reused while its kernels' identity
+    (`blocks.identity`: the values of their closure cells and of the
+    globals they read included) is the one it was compiled with; after a
+    change (a module constant set anew, say) it is planned again and its
+    module found by its new name, never by its text.
+
     Raises
     ------
     NotCompiledError
         Where a block has no kernel or the diagram has a cycle.
-    sundials.UnavailableError
-        Where CVODE's libraries cannot be loaded.
+    blocks.KernelIdentityError
+        Where a kernel reads a value that cannot be hashed faithfully.
     """
     found = _by_loop.get(loop)
     if found is not None:
-        return found
+        compiled, known = found
+        functions = [f for _, f in compiled.plan.kernels]
+        if identity.kernel_identity(functions) == known:
+            return compiled
     plan = codegen.plan(loop)
     module = _by_digest.get(plan.digest)
     if module is None:
-        module = _by_digest[plan.digest] = _module(plan)
+        module = _by_digest[plan.digest] = module_for(plan)
     compiled = KernelLoop(loop, plan, module)
-    _by_loop[loop] = compiled
+    _by_loop[loop] = compiled, identity.kernel_identity(
+        [f for _, f in plan.kernels])
     return compiled

@@ -23,6 +23,8 @@ Compiled code divides by zero as numpy does (inf, nan), since a
 compiled callback cannot raise.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from llvmlite import ir
 from numba import carray, njit, types
@@ -32,12 +34,15 @@ from systems.guard import stall_code
 
 from . import sundials as cv
 
-__all__ = ['HEADER', 'integrate', 'interpolate', 'array_of', 'pack_buffer',
-           'parts',
-           'STATUS', 'INFO']
+__all__ = ['HEADER', 'NOT_FINITE', 'integrate', 'interpolate', 'array_of',
+           'pack_buffer', 'parts', 'STATUS', 'INFO', 'Info', 'info_of']
 
 #: Entries before the parameters in the run's buffer.
 HEADER = 4
+
+#: Where the buffer counts the right-hand sides (or Jacobians) that were
+#: not finite (``bad`` above).
+NOT_FINITE = 3
 
 #: Codes `integrate` returns (CVODE's own failures are its negative flags).
 STATUS = {'done': 0, 'diverged': 1, 'not finite': 2, 'stalled': 3,
@@ -46,9 +51,32 @@ STATUS = {'done': 0, 'diverged': 1, 'not finite': 2, 'stalled': 3,
 STATUS_DIVERGED, STATUS_NOT_FINITE, STATUS_STALLED, STATUS_SETUP = (
     STATUS[key] for key in ('diverged', 'not finite', 'stalled', 'setup'))
 
-#: Entries of the info array `integrate` fills.
+#: Entries of the info array `integrate` fills, in order (`Info`).
 INFO = ('status', 't', 'state', 'value', 'steps', 'rhs_calls', 'jacobians',
         'last_step')
+
+(INFO_STATUS, INFO_T, INFO_STATE, INFO_VALUE, INFO_STEPS, INFO_RHS_CALLS,
+ INFO_JACOBIANS, INFO_LAST_STEP) = range(len(INFO))
+
+
+class Info(NamedTuple):
+    """The info array of `integrate`, by name (see `INFO`)."""
+
+    status: int
+    t: float
+    state: int
+    value: float
+    steps: int
+    rhs_calls: int
+    jacobians: int
+    last_step: float
+
+
+def info_of(array):
+    """The `Info` of an info array."""
+    kinds = Info.__annotations__.values()
+    return Info(*(kind(value) for kind, value in zip(kinds, array,
+                                                       strict=True)))
 
 
 @intrinsic
@@ -145,8 +173,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
     X : ndarray (m, n)
         Filled with the states at `t_eval` (as far as the run got).
     info : ndarray (len(INFO),)
-        Filled with the status, the time and state index of a failure,
-        and CVODE's counters.
+        Filled as `INFO` names its entries (`info_of` reads it): the
+        status, the time and state index of a failure, CVODE's counters.
 
     Returns
     -------
@@ -163,7 +191,7 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
     filled = 0
     y = dky = matrix = solver = memory = 0
     if L[cv.SUNContext_Create](0, hold[0:1].ctypes) != 0:
-        info[0] = STATUS_SETUP
+        info[INFO_STATUS] = STATUS_SETUP
         return 0
     context = hold[0]
     L[cv.SUNContext_ClearErrHandlers](context)     # errors come as flags
@@ -208,20 +236,21 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
             flag = L[cv.CVode](memory, tf, y, t_now.ctypes, cv.CV_ONE_STEP)
             if flag < 0:
                 status = flag
-                info[1] = t_now[0]
+                info[INFO_T] = t_now[0]
                 break
             steps += 1
             for i in range(n):               # the step check
                 if not abs(yd[i]) <= bounds[i]:
                     status = STATUS_DIVERGED if yd[i] == yd[i] and \
                         abs(yd[i]) != np.inf else STATUS_NOT_FINITE
-                    info[1], info[2], info[3] = t_now[0], i, yd[i]
+                    info[INFO_T], info[INFO_STATE] = t_now[0], i
+                    info[INFO_VALUE] = yd[i]
                     break
             if status != 0:
                 break
             if stall_code(steps, t_now[0] - t_eval[0], span, budget):
                 status = STATUS_STALLED
-                info[1] = t_now[0]
+                info[INFO_T] = t_now[0]
                 break
             while filled < m and t_eval[filled] <= t_now[0]:
                 flag = L[cv.CVodeGetDky](memory, t_eval[filled], 0, dky)
@@ -233,16 +262,16 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
                 filled += 1
             if status != 0 or t_now[0] >= tf:
                 break
-        info[4] = steps
+        info[INFO_STEPS] = steps
         L[cv.CVodeGetNumRhsEvals](memory, cell.ctypes)
-        info[5] = cell[0]
+        info[INFO_RHS_CALLS] = cell[0]
         L[cv.CVodeGetNumJacEvals](memory, cell.ctypes)
-        info[6] = cell[0]
+        info[INFO_JACOBIANS] = cell[0]
         L[cv.CVodeGetNumLinRhsEvals](memory, cell.ctypes)
-        info[5] += cell[0]
+        info[INFO_RHS_CALLS] += cell[0]
         L[cv.CVodeGetCurrentStep](memory, value.ctypes)
-        info[7] = value[0]
-    info[0] = status
+        info[INFO_LAST_STEP] = value[0]
+    info[INFO_STATUS] = status
     if memory != 0:                          # free in reverse order
         L[cv.CVodeFree](hold[1:2].ctypes)
     if solver != 0:

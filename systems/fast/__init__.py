@@ -3,14 +3,14 @@
 python-control evaluates an `InterconnectedSystem` by sweeping every
 block's output function until the internal signals stop changing, on
 every right-hand-side call, and rebuilds the outputs afterwards with one
-such evaluation per time point.  `compile_loop` reads the same
+such evaluation per time point.  `numpy_loop` reads the same
 interconnect and what its blocks declare (`blocks.declaration`: direct
 feedthrough, kernels) and derives, once, a `Diagram`: an evaluation order
 in which one evaluation of each block per call suffices, and the cycles
 that python-control's conservative reading of plain blocks makes, which
-are swept as python-control sweeps them.  `CompiledLoop.simulate` then
+are swept as python-control sweeps them.  `NumpyLoop.simulate` then
 integrates with `scipy.integrate.solve_ivp` exactly the equations
-python-control integrates, and `CompiledLoop.simulate_batch` integrates
+python-control integrates, and `NumpyLoop.simulate_batch` integrates
 many parameter variants together as one system.  At the start of every
 run the blocks declared without feedthrough are probed
 (`probe_feedthrough`); an algebraic loop raises `AlgebraicLoopError`, a
@@ -34,7 +34,7 @@ Modules, by job:
 * `stepping`: the stepping loop and its step check;
 * `results`: outputs rebuilt, `TimeResponseData`;
 * `batch`: variants integrated together;
-* `loop`: `compile_loop` and the `CompiledLoop` facade.
+* `loop`: `numpy_loop` and the `NumpyLoop` facade.
 """
 
 from .graph import (
@@ -45,11 +45,11 @@ from .graph import (
     Stage,
     feedthrough_cycles,
 )
-from .loop import CompiledLoop, compile_loop
+from .loop import NumpyLoop, numpy_loop
 from .probe import probe_feedthrough
 from .stepping import SOLVE_IVP_ONLY, VariantsFailedError, with_step_check
 
-__all__ = ['compile_loop', 'CompiledLoop', 'Diagram', 'BlockSlice', 'Stage',
+__all__ = ['numpy_loop', 'NumpyLoop', 'Diagram', 'BlockSlice', 'Stage',
            'Gather', 'NotCompilableError', 'VariantsFailedError',
            'feedthrough_cycles', 'probe_feedthrough', 'with_step_check',
            'SOLVE_IVP_ONLY']

@@ -75,16 +75,16 @@ def _batch_rhs(diagram, params, at, B):
     return f
 
 
-def _run(compiled, group, T, at, X0, dicts, options, vectorized_jacobian,
+def _run(prepared, group, T, at, X0, dicts, options, vectorized_jacobian,
          new_step_check):
     """Integrate the variants `group` together: an `_Outcome`."""
-    diagram, B, n = compiled.diagram, len(group), compiled.nstates
+    diagram, B, n = prepared.diagram, len(group), prepared.nstates
     params = columns_of(diagram, [dicts[v] for v in group])
     fun = scalar_rhs(diagram, at, packed(diagram, dicts[group[0]])) \
         if B == 1 else _batch_rhs(diagram, params, at, B)
     jac = jacobian_option(diagram, options.method, options.kwargs, T[0], X0,
                           params, vectorized_jacobian, at)
-    kwargs = group_options(compiled._structure, options.method,
+    kwargs = group_options(prepared._structure, options.method,
                            options.kwargs, B, jac)
     calls = [0]
 
@@ -127,19 +127,19 @@ def _split(group, suspects):
     return [group[:half], group[half:]]
 
 
-def simulate_batch(compiled, timepts, inputs=0., initial_state=0.,
+def simulate_batch(prepared, timepts, inputs=0., initial_state=0.,
                    params_list=(), *, t_eval='T', solve_ivp_method='RK45',
                    solve_ivp_kwargs=None, batch_size=None,
                    vectorized_jacobian=None, return_exceptions=False,
                    new_step_check=None):
-    """Simulate many parameter variants of a `CompiledLoop`, in batches.
+    """Simulate many parameter variants of a `NumpyLoop`, in batches.
 
-    Each response is the one `CompiledLoop.simulate` gives for that
+    Each response is the one `NumpyLoop.simulate` gives for that
     variant, to the solver's tolerance.
 
     Parameters
     ----------
-    compiled : CompiledLoop
+    prepared : NumpyLoop
     timepts, inputs, initial_state : array_like
         As for `simulate`, shared by all variants; `initial_state` may
         also be of shape (len(params_list), nstates).
@@ -173,38 +173,38 @@ def simulate_batch(compiled, timepts, inputs=0., initial_state=0.,
         right-hand-side ``calls`` and, for a failure, its ``message``.
     """
     T = times(timepts)
-    U = loop_inputs(inputs, compiled.loop.input_labels, T)
+    U = loop_inputs(inputs, prepared.loop.input_labels, T)
     variants = [dict(p or {}) for p in params_list]
     N = len(variants)
-    X0 = initial_states(initial_state, compiled.nstates, N)
+    X0 = initial_states(initial_state, prepared.nstates, N)
     options = solver_options(solve_ivp_method, solve_ivp_kwargs, T, t_eval)
     refused = sorted(SOLVE_IVP_ONLY & set(options.kwargs))
     if refused:
         raise ValueError(f"solve_ivp options {refused} are not available "
                          "in a batch: use simulate")
     size = check_count('batch_size', batch_size) or BATCH_SIZE
-    dicts = [compiled.block_params(v) for v in variants]
+    dicts = [prepared.block_params(v) for v in variants]
     for v in range(N):
-        probe_blocks(compiled.loop, X0[v], dicts[v], T[0])
+        probe_blocks(prepared.loop, X0[v], dicts[v], T[0])
     at = input_at(T, U)
     queue = [list(range(N))[k:k + size] for k in range(0, N, size)]
     results, log = [None] * N, []
     while queue:
         group = queue.pop(0)
-        outcome = _run(compiled, group, T, at, X0[group], dicts, options,
+        outcome = _run(prepared, group, T, at, X0[group], dicts, options,
                        vectorized_jacobian, new_step_check)
         entry = {'variants': list(group),
                  'outcome': 'done' if outcome.done else 'failed',
                  'calls': outcome.calls}
         log.append(entry)
         if outcome.done:
-            n = compiled.nstates
+            n = prepared.nstates
             Y = [outcome.y[k * n:(k + 1) * n] for k in range(len(group))]
             u = interpolate(T, U, outcome.t)
-            ys, _ = rebuild(compiled.diagram, outcome.t, Y, u,
+            ys, _ = rebuild(prepared.diagram, outcome.t, Y, u,
                             [dicts[v] for v in group])
             for k, v in enumerate(group):
-                results[v] = response(compiled.loop, outcome.t,
+                results[v] = response(prepared.loop, outcome.t,
                                       Y[k].copy(), u, ys[k], variants[v],
                                       True, None)
             continue

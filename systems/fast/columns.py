@@ -21,6 +21,8 @@ caller passes a copy of the states: blocks may write into them.
 
 import numpy as np
 
+from blocks.kernel import KernelError, returned
+
 from .evaluate import evaluated, kind, python_control_functions, unsettled
 
 __all__ = ['ColumnEvaluator', 'put']
@@ -147,18 +149,24 @@ class ColumnEvaluator:
         k, ys, xs = self.kinds[b.index], b.outputs, b.states
         if k == 'kernel':
             kernel, kp = b.declaration.kernel, self.params[b.index].kernel
+            both, out = kernel.output_and_update, kernel.output
             try:
-                if kernel.output_and_update is not None:
-                    y, dxb = kernel.output_and_update(t, *X[xs], *U, *kp)
-                    put(sig[ys], y)
+                if both is not None:
+                    y, dxb = both(t, *X[xs], *U, *kp)
+                    put(sig[ys], returned(y, b.noutputs, b.name, both,
+                                          'outputs'))
                     if dX is not None and b.feedthrough:
-                        put(dX[xs], dxb)
-                elif kernel.output is None:
+                        put(dX[xs], returned(dxb, b.nstates, b.name, both,
+                                             'derivatives'))
+                elif out is None:
                     sig[ys] = X[xs][:b.noutputs]
-                elif kernel.feedthrough:
-                    put(sig[ys], kernel.output(t, *X[xs], *U, *kp))
                 else:
-                    put(sig[ys], kernel.output(t, *X[xs], *kp))
+                    put(sig[ys], returned(
+                        out(t, *X[xs], *U, *kp) if kernel.feedthrough
+                        else out(t, *X[xs], *kp), b.noutputs, b.name, out,
+                        'outputs'))
+            except KernelError:
+                raise
             except ValueError as error:
                 raise _named(b, error) from error
         elif k == 'linear':
@@ -175,13 +183,18 @@ class ColumnEvaluator:
         U = _gather(b.inputs, sig)
         if k == 'kernel':
             kernel, kp = b.declaration.kernel, self.params[b.index].kernel
+            function = kernel.output_and_update or kernel.update
             try:
-                if kernel.output_and_update is not None:
-                    if not b.feedthrough:
-                        put(dX[xs], kernel.output_and_update(
-                            t, *X[xs], *U, *kp)[1])
-                else:
-                    put(dX[xs], kernel.update(t, *X[xs], *U, *kp))
+                if kernel.output_and_update is None:
+                    put(dX[xs], returned(function(t, *X[xs], *U, *kp),
+                                         b.nstates, b.name, function,
+                                         'derivatives'))
+                elif not b.feedthrough:
+                    put(dX[xs], returned(function(t, *X[xs], *U, *kp)[1],
+                                         b.nstates, b.name, function,
+                                         'derivatives'))
+            except KernelError:
+                raise
             except ValueError as error:
                 raise _named(b, error) from error
         elif k == 'linear':

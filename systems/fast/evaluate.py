@@ -33,6 +33,7 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
+from blocks.kernel import KernelReturnError
 from systems.errors import AlgebraicLoopError, SimulationError
 
 __all__ = ['scalar_rhs', 'kind', 'python_control_functions', 'evaluated',
@@ -158,9 +159,11 @@ def _kernel(b, kp):
     if both is not None:
         def output(t, xl, xa, sig, dx, u):
             y, dxb = both(t, *xl[c:d], *u, *kp)
-            if len(y) != ny or len(dxb) != nx:
-                raise _wrong_size(name, 'outputs and derivatives',
-                                  (len(y), len(dxb)), (ny, nx))
+            if len(y) != ny:
+                raise KernelReturnError.of(name, both, 'outputs', len(y), ny)
+            if len(dxb) != nx:
+                raise KernelReturnError.of(name, both, 'derivatives',
+                                           len(dxb), nx)
             sig[a:z] = y
             if b.feedthrough:
                 dx[c:d] = dxb
@@ -168,7 +171,11 @@ def _kernel(b, kp):
         def update(t, xl, xa, sig, dx):
             # Declared without feedthrough: the derivative once the inputs
             # are final (the outputs came from zeros).
-            dx[c:d] = both(t, *xl[c:d], *get(sig), *kp)[1]
+            dxb = both(t, *xl[c:d], *get(sig), *kp)[1]
+            if len(dxb) != nx:
+                raise KernelReturnError.of(name, both, 'derivatives',
+                                           len(dxb), nx)
+            dx[c:d] = dxb
 
         return _Scalar(output, None if b.feedthrough or not nx else update,
                        get)
@@ -179,20 +186,21 @@ def _kernel(b, kp):
         def output(t, xl, xa, sig, dx, u):
             y = out(t, *xl[c:d], *u, *kp)
             if len(y) != ny:
-                raise _wrong_size(name, 'outputs', len(y), ny)
+                raise KernelReturnError.of(name, out, 'outputs', len(y), ny)
             sig[a:z] = y
     else:
         def output(t, xl, xa, sig, dx, u):
             y = out(t, *xl[c:d], *kp)
             if len(y) != ny:
-                raise _wrong_size(name, 'outputs', len(y), ny)
+                raise KernelReturnError.of(name, out, 'outputs', len(y), ny)
             sig[a:z] = y
     update = None
     if upd is not None and nx:
         def update(t, xl, xa, sig, dx):
             dxb = upd(t, *xl[c:d], *get(sig), *kp)
             if len(dxb) != nx:
-                raise _wrong_size(name, 'derivatives', len(dxb), nx)
+                raise KernelReturnError.of(name, upd, 'derivatives',
+                                           len(dxb), nx)
             dx[c:d] = dxb
     return _Scalar(output, update, get)
 

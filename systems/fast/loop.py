@@ -1,6 +1,6 @@
-"""`CompiledLoop`: python-control's ``input_output_response``, faster.
+"""`NumpyLoop`: python-control's ``input_output_response``, faster.
 
-`compile_loop` analyses a loop once (`Diagram`, Jacobian `Structure`) and
+`numpy_loop` analyses a loop once (`Diagram`, Jacobian `Structure`) and
 keeps the analysis for as long as the loop lives (weak references: a
 repeated `systems.simulate` of the same loop does not analyse it again).
 """
@@ -24,7 +24,7 @@ from .probe import probe_blocks
 from .results import rebuild, response
 from .stepping import solve, solver_options
 
-__all__ = ['CompiledLoop', 'compile_loop']
+__all__ = ['NumpyLoop', 'numpy_loop']
 
 class _Analysis(NamedTuple):
     """A loop's analysis and what it was made from (`_maps`)."""
@@ -48,8 +48,11 @@ def _maps(loop):
                   for sys in loop.syslist))
 
 
-def compile_loop(loop):
-    """Compile an interconnected loop for fast simulation.
+def numpy_loop(loop):
+    """An interconnected loop prepared for the numpy fast path.
+
+    (Named ``compile_loop``/``CompiledLoop`` before: nothing here is
+    compiled to machine code; that is `systems.compiled`.)
 
     Parameters
     ----------
@@ -59,7 +62,7 @@ def compile_loop(loop):
 
     Returns
     -------
-    CompiledLoop
+    NumpyLoop
         A new facade on the loop's analysis, which is made once per loop
         (and again if its blocks or maps change).
 
@@ -83,16 +86,16 @@ def compile_loop(loop):
             _ANALYSED[loop] = analysis
         except TypeError:
             pass
-    return CompiledLoop(loop, analysis.diagram, analysis.structure)
+    return NumpyLoop(loop, analysis.diagram, analysis.structure)
 
 
-class CompiledLoop:
-    """A loop compiled by `compile_loop`: fast `simulate`, `simulate_batch`.
+class NumpyLoop:
+    """A loop prepared by `numpy_loop`: fast `simulate`, `simulate_batch`.
 
     Attributes
     ----------
     loop : InterconnectedSystem
-        The loop compiled (its parameters are read at each simulation).
+        The loop prepared (its parameters are read at each simulation).
     diagram : Diagram
         Its analysis: blocks, evaluation order, cycles.
     order : list of str
@@ -125,7 +128,7 @@ class CompiledLoop:
     def __repr__(self):
         cycles = '; '.join(', '.join(c) for c in self.cycles) or 'none'
         through = [n for n, f in self.feedthrough.items() if f]
-        return (f"<CompiledLoop '{self.loop.name}': outputs in the order "
+        return (f"<NumpyLoop '{self.loop.name}': outputs in the order "
                 f"{', '.join(self.order)}; feedthrough: "
                 f"{', '.join(through) or 'none'}; cycles: {cycles}>")
 

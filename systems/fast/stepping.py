@@ -19,7 +19,7 @@ __all__ = ['SOLVE_IVP_ONLY', 'VariantsFailedError', 'NonFiniteError',
            'IMPLICIT_METHODS']
 
 #: Options of `solve_ivp` that its driver handles, not the solver classes:
-#: given one, `CompiledLoop.simulate` calls `solve_ivp` itself.
+#: given one, `NumpyLoop.simulate` calls `solve_ivp` itself.
 SOLVE_IVP_ONLY = {'events', 'dense_output', 'args', 'vectorized'}
 
 #: Methods of `solve_ivp` whose error test is an RMS norm over all states.

@@ -1,0 +1,136 @@
+"""The compiled path with LSODA (`scipy.integrate.odeint`): numba only.
+
+The loop's generated right-hand side and a compiled finite-difference
+Jacobian (``odeint_rhs``, ``odeint_jacobian`` of the generated module,
+`systems.compiled.codegen`) are integrated by ODEPACK's LSODA, which
+steps in Fortran and calls the compiled functions for every right-hand
+side and Jacobian.  It needs numba and scipy only, so it runs wherever
+numba has wheels; where SUNDIALS cannot be loaded it is the route
+``path='auto'`` takes (with a warning, once per process), and it can be
+asked for by ``solve_ivp_method='odeint'`` (``'LSODA'`` stays
+`solve_ivp`'s LSODA on the numpy path).
+
+odeint has no step hook: the guard (state bounds, finite states, the
+stall rule of `systems.guard.stall_code`) judges the states at the output
+points, after the run.  A divergence or stall is therefore reported at
+the first output point where it shows (the time resolution of a report
+is the spacing of the time points), a state that leaves its bound and
+comes back between two output points is not seen, and a stuck run is cut
+short by LSODA's step limit per output interval (the step budget).
+"""
+
+import warnings
+
+import numpy as np
+
+from .. import compiled
+from ..guard import STALL_EVIDENCE, stall_code
+from .base import CompiledSolver
+
+__all__ = ['ODEINT', 'OPTIONS']
+
+#: Options of `solve_ivp_kwargs` that the route takes (``max_step`` and
+#: ``first_step`` are odeint's ``hmax`` and ``h0``).
+OPTIONS = CompiledSolver.OPTIONS
+
+
+class _Odeint(CompiledSolver):
+    name = 'odeint'
+    failures = {
+        'solver': "LSODA (scipy.integrate.odeint) gave up (its message "
+                  "says why)",
+    }
+
+    def prepare(self, loop):
+        return _Runner(compiled.compile_kernels(loop))
+
+    def failure(self, run):
+        """What went wrong in a run that is not done, in words."""
+        return (f"LSODA (scipy.integrate.odeint) gave up at t = "
+                f"{run.t:.4g} s after {run.steps} steps: {run.message}")
+
+
+def _first_past(X, bounds):
+    """Index of the first row with a state past its bound, or None."""
+    outside = ~(np.abs(X) <= bounds)
+    rows = np.flatnonzero(outside.any(axis=1))
+    return (int(rows[0]), int(np.flatnonzero(outside[rows[0]])[0])) \
+        if rows.size else None
+
+
+class _Runner:
+    """A `KernelLoop` integrated by odeint: `run` integrates once."""
+
+    def __init__(self, kernel_loop):
+        self.kernel_loop = kernel_loop
+
+    def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
+            max_step=0.0, first_step=0.0, t_eval=None):
+        """Integrate once; a `systems.compiled.loop.Run` (see the module
+        notes for what the guard sees)."""
+        from scipy.integrate import ODEintWarning, odeint
+
+        from ..compiled import runtime
+        module = self.kernel_loop.module
+        T, t_eval, buffer = self.kernel_loop.buffer(timepts, inputs, P,
+                                                    t_eval)
+        x0 = np.array(x0, dtype=float)
+        bounds = np.asarray(bounds, dtype=float)
+        budget = int(budget)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always', ODEintWarning)
+            X, info = odeint(
+                module.odeint_rhs, x0, t_eval,
+                args=(buffer, np.empty(x0.size)),
+                Dfun=module.odeint_jacobian, col_deriv=True,
+                full_output=True, rtol=rtol, atol=atol, h0=first_step,
+                hmax=max_step, mxstep=budget + 1, printmessg=False,
+                tfirst=True)
+        failed = any(issubclass(w.category, ODEintWarning) for w in caught)
+        steps = np.concatenate([[0], info['nst']]).astype(np.int64)
+        reached = np.concatenate([[t_eval[0]], info['tcur']])
+        filled = t_eval.size
+        if failed:       # rows up to the failure (garbage after it)
+            short = np.flatnonzero(reached[1:] < t_eval[1:])
+            filled = int(short[0]) + 1 if short.size else filled
+        times = np.array(t_eval[:filled])
+        if filled < t_eval.size:     # the next row: where it stopped
+            times = np.append(times, reached[filled])
+        X, steps = X[:times.size], steps[:times.size]
+        status, row, state, value = runtime.STATUS['done'], None, 0, 0.0
+        past = _first_past(X, bounds)
+        stalled = _first_stall(steps, times, t_eval[-1], budget)
+        if past is not None and (stalled is None or past[0] <= stalled):
+            row, state = past
+            value = float(X[row, state])
+            status = runtime.STATUS['diverged' if np.isfinite(value)
+                                    else 'not finite']
+        elif stalled is not None:
+            row, status = stalled, runtime.STATUS['stalled']
+        elif failed:
+            row, status = times.size - 1, -1
+        if row is not None:     # the report ends where the guard stopped
+            times, X = times[:row + 1], X[:row + 1]
+        last = times.size - 1
+        result = runtime.Info(
+            status, float(times[last]), state, value, int(steps[last]),
+            int(info['nfe'][last - 1]) if last else 0,
+            int(info['nje'][last - 1]) if last else 0, 0.0)
+        message = info['message'] if status == -1 else ''
+        if row is not None and status != -1:
+            times, X = times[:-1], X[:-1]     # the states before the fault
+        return self.kernel_loop.result(times, np.ascontiguousarray(X),
+                                       buffer, result, message)
+
+
+def _first_stall(steps, times, tf, budget):
+    """Index of the first output point where the stall rule fires."""
+    span = tf - times[0]
+    for k in np.flatnonzero(steps >= min(STALL_EVIDENCE, budget + 1)):
+        if stall_code(int(steps[k]), times[k] - times[0], span, budget):
+            return int(k)
+    return None
+
+
+#: The route (registered in `systems.routes.REGISTRY`).
+ODEINT = _Odeint()

@@ -1,0 +1,70 @@
+"""python-control's own `input_output_response`: the route of last resort.
+
+It takes any loop python-control simulates, with any `solve_ivp` method,
+and is the one used where the fast path does not apply (with a warning)
+or where it is asked for (``path='python-control'``).  The guard runs as a
+`solve_ivp` event.
+"""
+
+import control as ct
+import numpy as np
+
+from .. import fast
+from ..guard import control_failure
+from .base import Solver, check_tolerances
+from .solve_ivp import DEFAULT_METHOD
+
+__all__ = ['PYTHON_CONTROL']
+
+
+class _PythonControl(Solver):
+    name = 'python-control'
+    path = 'python-control'
+    failures = {'solver': "solve_ivp's method gave up (python-control's "
+                          "message says why)",
+                'algebraic loop': "the loop's signals have no consistent "
+                                  "values (python-control's sweeps)"}
+
+    names = ()
+
+    def asked_by(self, method):
+        """Any `solve_ivp` method (a name no other route claims)."""
+        from . import claimed
+        return method is None or method not in claimed()
+
+    def method_of(self, method):
+        return method or DEFAULT_METHOD
+
+    def prepare(self, loop):
+        return None
+
+    def check_options(self, kwargs, nstates):
+        check_tolerances(kwargs, nstates, per_state=True)
+        return kwargs
+
+    def run(self, runner, run, params, method, options):
+        """python-control's response, the guard run as a solve_ivp event.
+
+        python-control raises a plain `RuntimeError` for a solver failure
+        and an algebraic loop alike: `guard.control_failure` tells them
+        apart by the loop's structure.
+        """
+        fast.probe_feedthrough(run.loop, run.x0, params, run.timepts[0])
+        guard = run.new_guard()
+        kwargs = {**options, 'events': fast.with_step_check(
+            guard, options.get('events'))}
+        try:
+            return ct.input_output_response(
+                run.loop, run.timepts, run.v, run.x0, params=params,
+                t_eval=run.timepts, solve_ivp_method=method,
+                solve_ivp_kwargs=kwargs)
+        except RuntimeError as error:
+            if type(error) is not RuntimeError:  # the guard's, or a block's
+                raise
+            t, x = guard.last or (run.timepts[0], run.x0)
+            raise control_failure(run.loop, error, t, x, np.interp(
+                t, run.timepts, run.v), params) from error
+
+
+#: The route (registered in `systems.routes.REGISTRY`).
+PYTHON_CONTROL = _PythonControl()

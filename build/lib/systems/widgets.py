@@ -1,0 +1,373 @@
+"""Sliders for the notebooks: one parameter, one figure, redrawn.
+
+Each ``*_explorer`` function builds a figure for one lesson and returns an
+`Explorer`: ``explorer.update(value)`` simulates again with `simulate`
+(the toolbox's fastest path) and redraws the figure's lines in place;
+`interact` puts a slider (ipywidgets) in front of it.  Without ipywidgets
+(or headless) `interact` shows the figure at the slider's first value,
+so a notebook runs anywhere; the tests call `update` directly.  Each
+slider's readout shows the decimals of its step (`readout_format`).
+
+* `reference_speed_explorer` (notebook 01): the reference model's speed
+  against the current peaks it takes;
+* `payload_explorer` (notebook 02): the payload against both loops'
+  response to a small step;
+* `current_loop_explorer` (notebook 03): the current loop's ``kp``
+  against the Lyapunov function V2 (which rises as the loop slows);
+* `drive_limit_explorer` and `sensor_noise_explorer` (notebook 04): the
+  drive's voltage limit and the angle sensor's noise.
+"""
+
+import io
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from decimal import Decimal
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from blocks import angle_sensor
+
+from .loops import adaptive_loop, pid_loop
+from .metrics import metrics
+from .parameters import NOMINAL_PHYSICAL, plant_parameters
+from .scenarios import setpoint_steps
+from .simulation import simulate
+
+__all__ = ['Explorer', 'Slider', 'readout_format', 'interact',
+           'reference_speed_explorer',
+           'payload_explorer', 'current_loop_explorer',
+           'drive_limit_explorer', 'sensor_noise_explorer', 'PNG_DPI',
+           'NOISE_HOLD', 'NOISE_WINDOW']
+
+#: Resolution of the rendered figures [dots per inch].
+PNG_DPI = 100
+
+
+def readout_format(step):
+    """The format that shows a slider's value to the decimals of `step`.
+
+    ``readout_format(0.001)`` is ``'.3f'``, ``readout_format(0.25)`` is
+    ``'.2f'`` and ``readout_format(2.0)`` is ``'.0f'``: two values one
+    step apart never read the same.
+    """
+    exponent = Decimal(repr(float(step))).normalize().as_tuple().exponent
+    return f'.{max(0, -exponent)}f'
+
+
+@dataclass(frozen=True)
+class Slider:
+    """A slider's range: ``min <= value <= max`` in steps of `step`.
+
+    Its `readout_format` shows the value to the decimals of the step.
+    """
+
+    description: str
+    min: float
+    max: float
+    step: float
+    value: float
+
+    @property
+    def readout_format(self):
+        """Format of the value's readout (`readout_format` of the step)."""
+        return readout_format(self.step)
+
+
+@dataclass
+class Explorer:
+    """A figure that one parameter redraws.
+
+    Attributes
+    ----------
+    figure : Figure
+        The figure; its lines are updated in place.
+    slider : Slider
+        The parameter's range and first value.
+    draw : callable
+        ``draw(value)``: simulate and set the lines' data and the titles.
+    value : float
+        The value last drawn.
+    png : bytes
+        The figure for that value, rendered as PNG (what `interact` shows).
+    redraw_time : float
+        Seconds the last `update` took: simulations and rendering.
+    """
+
+    figure: Figure
+    slider: Slider
+    draw: Callable = field(repr=False)
+    value: float = np.nan
+    png: bytes = field(default=b'', repr=False)
+    redraw_time: float = np.nan
+
+    def update(self, value):
+        """Simulate for `value`, redraw and render; returns the figure."""
+        tic = time.perf_counter()
+        self.draw(float(value))
+        buffer = io.BytesIO()
+        self.figure.savefig(buffer, format='png', dpi=PNG_DPI)
+        self.png = buffer.getvalue()
+        self.value, self.redraw_time = float(value), time.perf_counter() - tic
+        return self.figure
+
+
+def _explorer(fig, slider, draw):
+    # Shown by `interact` (or the output widget), not inline twice.
+    plt.close(fig)
+    explorer = Explorer(fig, slider, draw)
+    explorer.update(slider.value)
+    return explorer
+
+
+def interact(explorer):
+    """A slider in front of the explorer's figure, or the figure alone.
+
+    Returns the ipywidgets box (slider and output) that a notebook cell
+    shows; without ipywidgets, the figure at the slider's first value.
+    """
+    try:
+        import ipywidgets as widgets
+        from IPython.display import Image, clear_output, display
+    except ImportError:
+        return explorer.figure
+    spec = explorer.slider
+    slider = widgets.FloatSlider(
+        value=spec.value, min=spec.min, max=spec.max, step=spec.step,
+        readout_format=spec.readout_format,
+        description=spec.description, continuous_update=False,
+        style={'description_width': 'initial'},
+        layout=widgets.Layout(width='60%'))
+    out = widgets.Output()
+
+    def show():
+        with out:
+            clear_output(wait=True)
+            display(Image(data=explorer.png, format='png'))
+
+    def changed(change):
+        explorer.update(change['new'])
+        show()
+
+    slider.observe(changed, names='value')
+    show()
+    return widgets.VBox([slider, out])
+
+
+def _axes(nrows, height=2.6, title=None):
+    fig, axes = plt.subplots(nrows, 1, sharex=True, squeeze=False,
+                             figsize=(8, height * nrows),
+                             layout='constrained')
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel('time $t$ [s]')
+    if title:
+        fig.suptitle(title)
+    return fig, axes[:, 0]
+
+
+def _rescale(*axes):
+    for ax in axes:
+        ax.relim()
+        ax.autoscale_view()
+
+
+def reference_speed_explorer():
+    """Notebook 01: a faster reference model asks for larger currents.
+
+    The adaptive loop (true estimates) on two moves, 1 and 2.5 rad, 2 s
+    each; the slider sets the reference model's natural frequency ``w``
+    (critically damped: ``lam1 = w^2``, ``lam2 = 2 w``; nominal 4 rad/s).
+    """
+    loop = adaptive_loop(monitor=False)
+    timepts, v = setpoint_steps([1.0, 2.5], 2.0)
+    fig, (angle, current) = _axes(2, title='Reference model speed against '
+                                  'the current it takes')
+    angle.plot(timepts, v, ':', color='0.5', label='set-point $v$')
+    yr, = angle.plot([], [], 'k--', linewidth=1, label='reference $y_r$')
+    theta, = angle.plot([], [], label=r'arm angle $\theta$', alpha=0.8)
+    i, = current.plot([], [], color='tab:red', label='armature current $i$')
+    peak, = current.plot([], [], 'o', mfc='none', color='k',
+                         label='peak current')
+    angle.set_ylabel('angle [rad]')
+    current.set_ylabel('current $i$ [A]')
+    angle.legend(loc='best', fontsize='small')
+    current.legend(loc='best', fontsize='small')
+
+    def draw(w):
+        resp = simulate(loop, timepts, v,
+                        params={'lam1': w * w, 'lam2': 2 * w})
+        o = resp.outputs
+        yr.set_data(resp.time, o['yr'])
+        theta.set_data(resp.time, o['theta'])
+        i.set_data(resp.time, o['i'])
+        k = int(np.argmax(np.abs(o['i'])))
+        peak.set_data([resp.time[k]], [o['i'][k]])
+        _rescale(angle, current)
+        current.set_title(f'reference model at {w:g} rad/s (settles in '
+                          f'about {6 / w:.2g} s): peak current '
+                          f'{abs(o["i"][k]):.1f} A', fontsize='medium')
+
+    return _explorer(fig, Slider('reference speed w [rad/s]', 1.0, 12.0,
+                                 0.5, 4.0), draw)
+
+
+def payload_explorer():
+    """Notebook 02: both loops on a small step, for a payload factor.
+
+    The PID keeps its nominal tuning and the adaptive loop starts from the
+    nominal estimates; the slider sets the payload as a multiple of the
+    nominal 0.434 kg.
+    """
+    loops = {'PID': pid_loop(), 'adaptive': adaptive_loop(monitor=False)}
+    timepts, v = setpoint_steps([0.5, 0.0], 3.0)
+    fig, (ax,) = _axes(1, height=3.5)
+    ax.plot(timepts, v, ':', color='0.5', label='set-point $v$')
+    lines = {name: ax.plot([], [], label=name)[0] for name in loops}
+    ax.set(ylabel=r'angle $\theta$ [rad]', ylim=(-0.3, 0.8),
+           xlim=(timepts[0], timepts[-1]))
+    ax.legend(loc='upper right')
+
+    def draw(factor):
+        plant = plant_parameters(M0=factor * NOMINAL_PHYSICAL['M0'])
+        for name, loop in loops.items():
+            resp = simulate(loop, timepts, v, params=plant)
+            lines[name].set_data(resp.time, resp.outputs['theta'])
+        ax.set_title(f'small step, payload x{factor:g}')
+
+    return _explorer(fig, Slider('payload x', 0.0, 3.0, 0.25, 1.0), draw)
+
+
+def current_loop_explorer():
+    """Notebook 03: the current loop's ``kp`` against V2's rise.
+
+    The adaptive loop with its monitor, a 1 rad step for 8 s from the true
+    estimates and at rest, so that V2(0) = 0: with an ideal current V2
+    stays zero, and every rise comes from the current lagging its command
+    (time constant ``L/kp``).
+    """
+    loop = adaptive_loop()
+    timepts, v = setpoint_steps([1.0], 8.0)
+    fig, (lyapunov, error) = _axes(2, title='Current loop gain $k_p$ '
+                                   'against the Lyapunov function $V_2$')
+    V, = lyapunov.plot([], [], label='$V_2$ (0 with an ideal current)')
+    e, = error.plot([], [], color='tab:purple',
+                    label=r'tracking error $\theta - y_r$')
+    lyapunov.set_yscale('log', nonpositive='mask')
+    lyapunov.set_ylabel('$V_2$ (log scale)')
+    error.set_ylabel(r'$\theta - y_r$ [rad]')
+    lyapunov.legend(loc='best', fontsize='small')
+    error.legend(loc='best', fontsize='small')
+
+    def draw(kp):
+        resp = simulate(loop, timepts, v, params={'kp': kp})
+        o = resp.outputs
+        V.set_data(resp.time, o['V'])
+        e.set_data(resp.time, o['theta'] - o['yr'])
+        _rescale(lyapunov, error)
+        lyapunov.set_title(
+            f'kp = {kp:g} V/A (current loop time constant L/kp = '
+            f'{1e3 * NOMINAL_PHYSICAL["L"] / kp:.3g} ms): largest V2 '
+            f'{np.max(o["V"]):.2g}', fontsize='medium')
+
+    return _explorer(fig, Slider('current loop kp [V/A]', 1.5, 30.0, 0.5,
+                                 25.0), draw)
+
+
+def drive_limit_explorer():
+    """Notebook 04: the drive's voltage limit, three times the payload.
+
+    Both loops move 0 -> 2.5 rad and back (3 s each); the slider sets
+    ``u_max``.  Below about 24 V the adaptive loop's voltage chatters on
+    the limit and its run is stopped (its solver's steps collapse): the
+    slider starts there.
+    """
+    loops = {'adaptive': adaptive_loop(monitor=False), 'PID': pid_loop()}
+    heavy = plant_parameters(M0=3 * NOMINAL_PHYSICAL['M0'])
+    timepts, v = setpoint_steps([2.5, 0.0], 3.0)
+    fig, (error, voltage) = _axes(2, title='Drive voltage limit, three '
+                                  'times the payload')
+    errors = {name: error.plot([], [], label=name)[0] for name in loops}
+    voltages = {name: voltage.plot([], [], label=name, alpha=0.8)[0]
+                for name in loops}
+    limits = [voltage.axhline(0, color='tab:orange', linestyle='--',
+                              linewidth=1.0, label=label)
+              for label in ('drive limit $\\pm u_{max}$', None)]
+    error.set_ylabel(r'$\theta - y_r$ [rad]')
+    voltage.set_ylabel('voltage $u$ [V]')
+    error.legend(loc='best', fontsize='small')
+    voltage.legend(loc='best', fontsize='small')
+
+    def draw(u_max):
+        iae = {}
+        for name, loop in loops.items():
+            resp = simulate(loop, timepts, v, params={**heavy,
+                                                      'u_max': u_max})
+            o = resp.outputs
+            errors[name].set_data(resp.time, o['theta'] - o['yr'])
+            voltages[name].set_data(resp.time, o['u'])
+            iae[name] = metrics(resp)['iae']
+        for line, sign in zip(limits, (1, -1), strict=True):
+            line.set_ydata([sign * u_max] * 2)
+        _rescale(error, voltage)
+        voltage.set_ylim(-1.3 * u_max, 1.3 * u_max)
+        error.set_title(f'u_max = {u_max:g} V: IAE ' + ', '.join(
+            f'{name} {value:.3f} rad s' for name, value in iae.items()),
+            fontsize='medium')
+
+    return _explorer(fig, Slider('drive limit u_max [V]', 24.0, 60.0, 2.0,
+                                 24.0), draw)
+
+
+#: The noise explorer's hold and the window it measures the command's
+#: spread over [s]: the move to 1 rad has settled by then (without noise
+#: the title reads 0.000 A for both loops), so the spread is the noise's.
+NOISE_HOLD, NOISE_WINDOW = 3.5, (2.5, 3.5)
+
+
+def sensor_noise_explorer():
+    """Notebook 04: the angle sensor's noise in the current command.
+
+    Both loops move to 1 rad and hold it behind `blocks.angle_sensor`
+    (band-limited to 20 Hz, seed 0) for `NOISE_HOLD` s; the slider sets
+    its standard deviation ``noise_std`` [rad].  The title gives the
+    standard deviation of ``i_ref`` over `NOISE_WINDOW`, after the move
+    has settled.
+    """
+    sensor = angle_sensor(noise_std=0.002, bandwidth=20.0, duration=10.0,
+                          seed=0)
+    loops = {'adaptive': adaptive_loop(monitor=False, sensor=sensor),
+             'PID': pid_loop(sensor=sensor)}
+    timepts = np.arange(0, NOISE_HOLD + 1e-9, 0.005)
+    start, end = NOISE_WINDOW
+    fig, axes = _axes(2, title='Angle noise in the current command')
+    commands = {name: ax.plot([], [], linewidth=0.8,
+                              label=f'{name}: $i_{{ref}}$')[0]
+                for ax, name in zip(axes, loops, strict=True)}
+    for ax, name in zip(axes, loops, strict=True):
+        ax.axvspan(start, end, color='0.92', zorder=0,
+                   label='window of the std (move settled)')
+        ax.set_ylabel(f'{name}: $i_{{ref}}$ [A]')
+        ax.legend(loc='lower right', fontsize='small')
+
+    def draw(noise_std):
+        spread = {}
+        for ax, (name, loop) in zip(axes, loops.items(), strict=True):
+            resp = simulate(loop, timepts, 1.0,
+                            params={'noise_std': noise_std})
+            command = resp.outputs['i_ref']
+            commands[name].set_data(resp.time, command)
+            settled = (resp.time >= start) & (resp.time <= end)
+            spread[name] = np.std(command[settled])
+            _rescale(ax)
+        axes[0].set_title(f'noise_std = {noise_std:g} rad; std of i_ref '
+                          f'over {start:g}-{end:g} s (settled): '
+                          + ', '.join(
+                              f'{name} {value:.3f} A'
+                              for name, value in spread.items()),
+                          fontsize='medium')
+
+    return _explorer(fig, Slider('angle noise std [rad]', 0.0, 0.01, 0.001,
+                                 0.002), draw)

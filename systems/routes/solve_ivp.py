@@ -1,0 +1,63 @@
+"""The numpy fast path with `scipy.integrate.solve_ivp`: any method.
+
+`systems.fast` evaluates the interconnect once per block per call, with
+numpy, and integrates exactly the equations python-control integrates,
+by any `solve_ivp` method (LSODA unless one is asked: it switches to BDF
+where the motor's 5 ms armature time constant and the 1 ms current loop
+make the problem stiff), each step checked by the guard.  It needs
+nothing beyond the toolbox's own dependencies, and takes every
+`solve_ivp` option.
+"""
+
+from .. import fast
+from ..errors import SimulationError
+from ..guard import solver_failure, with_causes
+from .base import Solver, check_tolerances
+
+__all__ = ['SOLVE_IVP', 'DEFAULT_METHOD']
+
+#: The `solve_ivp` method unless one is asked.
+DEFAULT_METHOD = 'LSODA'
+
+
+class _SolveIVP(Solver):
+    name = 'solve_ivp'
+    path = 'numpy'
+    failures = {'solver': "solve_ivp's method gave up (its message says "
+                          "why)"}
+
+    names = ()
+
+    def asked_by(self, method):
+        """Any `solve_ivp` method (a name no other route claims)."""
+        from . import claimed
+        return method is None or method not in claimed()
+
+    def method_of(self, method):
+        return method or DEFAULT_METHOD
+
+    def prepare(self, loop):
+        return fast.numpy_loop(loop)
+
+    def check_options(self, kwargs, nstates):
+        check_tolerances(kwargs, nstates, per_state=True)
+        return kwargs
+
+    def run(self, runner, run, params, method, options):
+        """The fast path's response; a solver failure as SimulationError."""
+        try:
+            resp = runner.simulate(
+                run.timepts, run.v, run.x0, params=params,
+                t_eval=run.timepts, solve_ivp_method=method,
+                solve_ivp_kwargs=options, ignore_errors=True,
+                step_check=run.new_guard())
+        except SimulationError as error:   # DivergenceError, algebraic loop
+            with_causes(error, run.loop, 'solver')
+            raise
+        if not resp.success:
+            raise solver_failure(run.loop, resp.message)
+        return resp
+
+
+#: The route (registered in `systems.routes.REGISTRY`).
+SOLVE_IVP = _SolveIVP()

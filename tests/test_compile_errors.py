@@ -1,0 +1,161 @@
+"""A kernel that numba cannot compile is the user's error, named.
+
+Whatever numba refuses (a tuple of the wrong length, a helper not marked
+`blocks.jitable`, complex values) raises one `KernelCompileError` that
+names the block, the kernel function, numba's reason in a line and the
+way out; with ``path='auto'`` the loop runs on the numpy path instead,
+with a warning naming the block.  A kernel that returns too many or too
+few values is refused on every path by `blocks.KernelReturnError`.
+"""
+
+import pytest
+
+import blocks
+import systems
+from systems import compiled
+
+TIMEPTS, V = systems.setpoint_steps([0.0, 0.4], hold=1.0)
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv('INTERLACED_CACHE', str(tmp_path / 'cache'))
+
+
+def _double(x):                 # a helper not marked @blocks.jitable
+    return 2.0 * x
+
+
+def _too_few(t, yr, theta, K):
+    return ()
+
+
+def _too_many(t, yr, theta, K):
+    return (K * (yr - theta), 1.0)
+
+
+def _unmarked(t, yr, theta, K):
+    return (_double(K * (yr - theta)),)
+
+
+def _complex(t, yr, theta, K):
+    return (K * (yr - theta) * (1.0 + 0.0j),)
+
+
+def _pi_output(t, z, yr, theta, K):
+    return (K * (yr - theta) + z,)
+
+
+def _update_too_many(t, z, yr, theta, K):
+    return (yr - theta, 0.0)
+
+
+def _fused_too_few(t, z, yr, theta, K):
+    return ((K * (yr - theta) + z,), ())
+
+
+def _block(case):
+    name = f"user_{case}"
+    if case == 'update too many':
+        kernel = blocks.Kernel(params=('K',), output=_pi_output,
+                               update=_update_too_many)
+    elif case == 'fused too few':
+        kernel = blocks.Kernel(params=('K',),
+                               output_and_update=_fused_too_few)
+    else:
+        kernel = blocks.Kernel(params=('K',), output={
+            'too few': _too_few, 'too many': _too_many,
+            'unmarked helper': _unmarked, 'complex': _complex}[case])
+    stateful = case in ('update too many', 'fused too few')
+    return blocks.Block(kernel, inputs=['yr', 'theta'], outputs=['i_ref'],
+                        states=['z'] if stateful else None,
+                        params={'K': 8.0}, name=name.replace(' ', '_'))
+
+
+#: Case -> (kernel function, what it miscounts or None).
+CASES = {
+    'too few': (_too_few, 'outputs'),
+    'too many': (_too_many, 'outputs'),
+    'update too many': (_update_too_many, 'derivatives'),
+    'fused too few': (_fused_too_few, 'derivatives'),
+    'unmarked helper': (_unmarked, None),
+    'complex': (_complex, None),
+}
+COUNTS = [case for case, (_, what) in CASES.items() if what]
+
+needs_numba = pytest.mark.skipif(
+    compiled.unavailable() is not None,
+    reason=f"compiled path unavailable: {compiled.unavailable()}")
+
+
+@needs_numba
+@pytest.mark.parametrize('case', CASES)
+def test_what_numba_refuses_is_named(case):
+    block = _block(case)
+    function, what = CASES[case]
+    loop = systems.closed_loop(block)
+    with pytest.raises(compiled.KernelCompileError) as info:
+        systems.simulate(loop, TIMEPTS, V, path='compiled')
+    error = info.value
+    assert (error.block, error.function) == (block.name, function.__name__)
+    assert error.reason and '\n' not in error.reason
+    assert error.remedy in str(error) and len(str(error)) < 400
+    assert isinstance(error, blocks.KernelReturnError) == bool(what)
+    if what:
+        assert what in error.reason and 'exactly' in error.remedy
+
+
+@needs_numba
+@pytest.mark.filterwarnings('ignore:Casting complex values to real')
+@pytest.mark.parametrize('case', CASES)
+def test_auto_runs_such_a_loop_on_the_numpy_path_with_a_warning(case):
+    block = _block(case)
+    loop = systems.closed_loop(block)
+    with pytest.warns(UserWarning, match=f"'{block.name}'"):
+        assert systems.paths.choose(loop).path == 'numpy'
+    if CASES[case][1]:          # refused there too, by the same error
+        with pytest.warns(UserWarning, match=f"'{block.name}'"), \
+                pytest.raises(blocks.KernelReturnError):
+            systems.simulate(loop, TIMEPTS, V)
+        return
+    with pytest.warns(UserWarning, match=f"'{block.name}'"):
+        auto = systems.simulate(loop, TIMEPTS, V)
+    numpy = systems.simulate(loop, TIMEPTS, V, path='numpy')
+    assert (auto.states == numpy.states).all()
+
+
+@pytest.mark.parametrize('path', ['numpy', 'python-control'])
+@pytest.mark.parametrize('case', COUNTS)
+def test_a_wrong_count_is_refused_on_every_path(case, path):
+    block = _block(case)
+    function, what = CASES[case]
+    loop = systems.closed_loop(block)
+    with pytest.raises(blocks.KernelReturnError) as info:
+        systems.simulate(loop, TIMEPTS, V, path=path)
+    error = info.value
+    assert (error.block, error.function) == (block.name, function.__name__)
+    assert what in error.reason
+
+
+@pytest.mark.parametrize('case', COUNTS)
+def test_a_wrong_count_is_refused_in_a_batch(case):
+    block = _block(case)
+    loop = systems.closed_loop(block)
+    with pytest.raises(blocks.KernelReturnError, match=block.name):
+        systems.simulate_batch(loop, TIMEPTS, V, [{'K': 8.0}, {'K': 4.0}],
+                               path='numpy')
+
+
+def test_the_errors_come_back_whole_from_worker_processes():
+    """A sweep's workers send errors back pickled: the attributes stay."""
+    import pickle
+    errors = [blocks.KernelReturnError.of('user_p', _too_many, 'outputs',
+                                          2, 1),
+              compiled.KernelCompileError('user_p', '_unmarked', 'why',
+                                          'the way out')]
+    for error in errors:
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error)
+        assert (back.block, back.function, back.reason, back.remedy) == (
+            error.block, error.function, error.reason, error.remedy)
+        assert str(back) == str(error)
