@@ -63,12 +63,43 @@ class KernelReturnError(KernelError):
                    f"values, one per {per} of the block")
 
 
+#: The types of complex scalars (numpy's and Python's).
+_COMPLEX = frozenset({complex, np.complex64, np.complex128, np.clongdouble})
+
+
+def _complex_among(values):
+    # One pass over the types (this runs at every kernel call of the numpy
+    # path): complex scalars by type, arrays (the column path) by dtype.
+    types = set(map(type, values))
+    if not _COMPLEX.isdisjoint(types):
+        return True
+    return np.ndarray in types and any(
+        value.dtype.kind == 'c' for value in values
+        if type(value) is np.ndarray)
+
+
 def returned(values, expected, block, function, what):
-    """`values`, if it holds `expected` entries (a `KernelReturnError`
-    naming the block and the function otherwise)."""
+    """`values`, if it holds `expected` real entries.
+
+    Raises `KernelReturnError` naming the block and the function for
+    another count or for a value that is not a tuple (a bare number), and
+    `KernelError` for complex values (which a float signal would lose the
+    imaginary part of, silently).
+    """
+    if not isinstance(values, (tuple, list)):     # a number or an array
+        name = getattr(function, '__qualname__', function)
+        raise KernelReturnError(
+            block, name, f"returns a {type(values).__name__}, not a tuple "
+            f"of {what}", f"return a tuple of exactly {expected} values, "
+            "e.g. (value,) for one")
     if len(values) != expected:
         raise KernelReturnError.of(block, function, what, len(values),
                                    expected)
+    if _complex_among(values):
+        raise KernelError(
+            block, getattr(function, '__qualname__', function),
+            f"returns complex {what}", "return real numbers (signals and "
+            "states are real; take .real or abs() where meant)")
     return values
 
 

@@ -8,6 +8,8 @@ with a warning naming the block.  A kernel that returns too many or too
 few values is refused on every path by `blocks.KernelReturnError`.
 """
 
+import warnings
+
 import pytest
 
 import blocks
@@ -42,6 +44,10 @@ def _complex(t, yr, theta, K):
     return (K * (yr - theta) * (1.0 + 0.0j),)
 
 
+def _bare(t, yr, theta, K):       # a number, not a tuple of one
+    return K * (yr - theta)
+
+
 def _pi_output(t, z, yr, theta, K):
     return (K * (yr - theta) + z,)
 
@@ -65,7 +71,8 @@ def _block(case):
     else:
         kernel = blocks.Kernel(params=('K',), output={
             'too few': _too_few, 'too many': _too_many,
-            'unmarked helper': _unmarked, 'complex': _complex}[case])
+            'unmarked helper': _unmarked, 'complex': _complex,
+            'bare number': _bare}[case])
     stateful = case in ('update too many', 'fused too few')
     return blocks.Block(kernel, inputs=['yr', 'theta'], outputs=['i_ref'],
                         states=['z'] if stateful else None,
@@ -80,8 +87,12 @@ CASES = {
     'fused too few': (_fused_too_few, 'derivatives'),
     'unmarked helper': (_unmarked, None),
     'complex': (_complex, None),
+    'bare number': (_bare, None),
 }
 COUNTS = [case for case, (_, what) in CASES.items() if what]
+#: What every path refuses (the count, complex values, a bare number);
+#: only the unmarked helper is numba's concern alone.
+REFUSED = [case for case in CASES if case != 'unmarked helper']
 
 needs_numba = pytest.mark.skipif(
     compiled.unavailable() is not None,
@@ -100,23 +111,24 @@ def test_what_numba_refuses_is_named(case):
     assert (error.block, error.function) == (block.name, function.__name__)
     assert error.reason and '\n' not in error.reason
     assert error.remedy in str(error) and len(str(error)) < 400
-    assert isinstance(error, blocks.KernelReturnError) == bool(what)
+    if case != 'bare number':
+        assert isinstance(error, blocks.KernelReturnError) == bool(what)
     if what:
         assert what in error.reason and 'exactly' in error.remedy
 
 
 @needs_numba
-@pytest.mark.filterwarnings('ignore:Casting complex values to real')
 @pytest.mark.parametrize('case', CASES)
 def test_auto_runs_such_a_loop_on_the_numpy_path_with_a_warning(case):
     block = _block(case)
     loop = systems.closed_loop(block)
     with pytest.warns(UserWarning, match=f"'{block.name}'"):
         assert systems.paths.choose(loop).path == 'numpy'
-    if CASES[case][1]:          # refused there too, by the same error
+    if case in REFUSED:         # refused there too, naming the block
         with pytest.warns(UserWarning, match=f"'{block.name}'"), \
-                pytest.raises(blocks.KernelReturnError):
+                pytest.raises(blocks.KernelError) as info:
             systems.simulate(loop, TIMEPTS, V)
+        assert info.value.block == block.name
         return
     with pytest.warns(UserWarning, match=f"'{block.name}'"):
         auto = systems.simulate(loop, TIMEPTS, V)
@@ -125,23 +137,29 @@ def test_auto_runs_such_a_loop_on_the_numpy_path_with_a_warning(case):
 
 
 @pytest.mark.parametrize('path', ['numpy', 'python-control'])
-@pytest.mark.parametrize('case', COUNTS)
-def test_a_wrong_count_is_refused_on_every_path(case, path):
+@pytest.mark.parametrize('case', REFUSED)
+def test_a_kernel_that_returns_no_real_tuple_is_refused_on_every_path(
+        case, path):
     block = _block(case)
     function, what = CASES[case]
     loop = systems.closed_loop(block)
-    with pytest.raises(blocks.KernelReturnError) as info:
-        systems.simulate(loop, TIMEPTS, V, path=path)
+    refused = blocks.KernelReturnError if what or case == 'bare number' \
+        else blocks.KernelError
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')      # no ComplexWarning: an error
+        with pytest.raises(refused) as info:
+            systems.simulate(loop, TIMEPTS, V, path=path)
     error = info.value
     assert (error.block, error.function) == (block.name, function.__name__)
-    assert what in error.reason
+    assert (what or {'complex': 'complex', 'bare number': 'not a tuple'}[
+        case]) in error.reason
 
 
-@pytest.mark.parametrize('case', COUNTS)
-def test_a_wrong_count_is_refused_in_a_batch(case):
+@pytest.mark.parametrize('case', REFUSED)
+def test_such_a_kernel_is_refused_in_a_batch(case):
     block = _block(case)
     loop = systems.closed_loop(block)
-    with pytest.raises(blocks.KernelReturnError, match=block.name):
+    with pytest.raises(blocks.KernelError, match=block.name):
         systems.simulate_batch(loop, TIMEPTS, V, [{'K': 8.0}, {'K': 4.0}],
                                path='numpy')
 

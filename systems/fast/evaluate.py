@@ -33,7 +33,7 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
-from blocks.kernel import KernelReturnError
+from blocks.kernel import returned
 from systems.errors import AlgebraicLoopError, SimulationError
 
 __all__ = ['scalar_rhs', 'kind', 'python_control_functions', 'evaluated',
@@ -159,23 +159,16 @@ def _kernel(b, kp):
     if both is not None:
         def output(t, xl, xa, sig, dx, u):
             y, dxb = both(t, *xl[c:d], *u, *kp)
-            if len(y) != ny:
-                raise KernelReturnError.of(name, both, 'outputs', len(y), ny)
-            if len(dxb) != nx:
-                raise KernelReturnError.of(name, both, 'derivatives',
-                                           len(dxb), nx)
-            sig[a:z] = y
+            sig[a:z] = returned(y, ny, name, both, 'outputs')
+            dxb = returned(dxb, nx, name, both, 'derivatives')
             if b.feedthrough:
                 dx[c:d] = dxb
 
         def update(t, xl, xa, sig, dx):
             # Declared without feedthrough: the derivative once the inputs
             # are final (the outputs came from zeros).
-            dxb = both(t, *xl[c:d], *get(sig), *kp)[1]
-            if len(dxb) != nx:
-                raise KernelReturnError.of(name, both, 'derivatives',
-                                           len(dxb), nx)
-            dx[c:d] = dxb
+            dx[c:d] = returned(both(t, *xl[c:d], *get(sig), *kp)[1], nx,
+                               name, both, 'derivatives')
 
         return _Scalar(output, None if b.feedthrough or not nx else update,
                        get)
@@ -184,24 +177,17 @@ def _kernel(b, kp):
             sig[a:z] = xl[c:c + ny]
     elif kernel.feedthrough:
         def output(t, xl, xa, sig, dx, u):
-            y = out(t, *xl[c:d], *u, *kp)
-            if len(y) != ny:
-                raise KernelReturnError.of(name, out, 'outputs', len(y), ny)
-            sig[a:z] = y
+            sig[a:z] = returned(out(t, *xl[c:d], *u, *kp), ny, name, out,
+                                'outputs')
     else:
         def output(t, xl, xa, sig, dx, u):
-            y = out(t, *xl[c:d], *kp)
-            if len(y) != ny:
-                raise KernelReturnError.of(name, out, 'outputs', len(y), ny)
-            sig[a:z] = y
+            sig[a:z] = returned(out(t, *xl[c:d], *kp), ny, name, out,
+                                'outputs')
     update = None
     if upd is not None and nx:
         def update(t, xl, xa, sig, dx):
-            dxb = upd(t, *xl[c:d], *get(sig), *kp)
-            if len(dxb) != nx:
-                raise KernelReturnError.of(name, upd, 'derivatives',
-                                           len(dxb), nx)
-            dx[c:d] = dxb
+            dx[c:d] = returned(upd(t, *xl[c:d], *get(sig), *kp), nx, name,
+                               upd, 'derivatives')
     return _Scalar(output, update, get)
 
 
