@@ -151,43 +151,63 @@ def _wrong_size(name, what, got, expected):
 
 
 def _kernel(b, kp):
+    """Block b's kernel calls on the scalar path, parameters `kp` packed.
+
+    Made anew for every run: the values a kernel returns are checked in
+    full (`blocks.kernel.returned`: a tuple, their count, real) at its
+    first call of the run, and their count and kind (a tuple) at every
+    call, which costs next to nothing; complex values that appear only
+    later in a run meet numpy's own ComplexWarning.
+    """
     kernel, name = b.declaration.kernel, b.name
     a, z, ny = b.outputs.start, b.outputs.stop, b.noutputs
     c, d, nx = b.states.start, b.states.stop, b.nstates
     get = _getter(b.inputs)
     both, upd, out = kernel.output_and_update, kernel.update, kernel.output
+    fresh = {'output': True, 'update': True}
+
+    def check(values, expected, function, what, role):
+        fresh[role] = False
+        return returned(values, expected, name, function, what)
+
     if both is not None:
         def output(t, xl, xa, sig, dx, u):
             y, dxb = both(t, *xl[c:d], *u, *kp)
-            sig[a:z] = returned(y, ny, name, both, 'outputs')
-            dxb = returned(dxb, nx, name, both, 'derivatives')
+            if fresh['output'] or type(y) is not tuple or len(y) != ny \
+                    or type(dxb) is not tuple or len(dxb) != nx:
+                check(y, ny, both, 'outputs', 'output')
+                check(dxb, nx, both, 'derivatives', 'output')
+            sig[a:z] = y
             if b.feedthrough:
                 dx[c:d] = dxb
 
         def update(t, xl, xa, sig, dx):
             # Declared without feedthrough: the derivative once the inputs
             # are final (the outputs came from zeros).
-            dx[c:d] = returned(both(t, *xl[c:d], *get(sig), *kp)[1], nx,
-                               name, both, 'derivatives')
+            dxb = both(t, *xl[c:d], *get(sig), *kp)[1]
+            if fresh['update'] or type(dxb) is not tuple or len(dxb) != nx:
+                check(dxb, nx, both, 'derivatives', 'update')
+            dx[c:d] = dxb
 
         return _Scalar(output, None if b.feedthrough or not nx else update,
                        get)
     if out is None:
         def output(t, xl, xa, sig, dx, u):
             sig[a:z] = xl[c:c + ny]
-    elif kernel.feedthrough:
-        def output(t, xl, xa, sig, dx, u):
-            sig[a:z] = returned(out(t, *xl[c:d], *u, *kp), ny, name, out,
-                                'outputs')
     else:
         def output(t, xl, xa, sig, dx, u):
-            sig[a:z] = returned(out(t, *xl[c:d], *kp), ny, name, out,
-                                'outputs')
+            y = out(t, *xl[c:d], *u, *kp) if kernel.feedthrough \
+                else out(t, *xl[c:d], *kp)
+            if fresh['output'] or type(y) is not tuple or len(y) != ny:
+                check(y, ny, out, 'outputs', 'output')
+            sig[a:z] = y
     update = None
     if upd is not None and nx:
         def update(t, xl, xa, sig, dx):
-            dx[c:d] = returned(upd(t, *xl[c:d], *get(sig), *kp), nx, name,
-                               upd, 'derivatives')
+            dxb = upd(t, *xl[c:d], *get(sig), *kp)
+            if fresh['update'] or type(dxb) is not tuple or len(dxb) != nx:
+                check(dxb, nx, upd, 'derivatives', 'update')
+            dx[c:d] = dxb
     return _Scalar(output, update, get)
 
 
