@@ -68,6 +68,15 @@ def execute(path, timeout=CELL_TIMEOUT):
     return notebook
 
 
+def notebook_params(paths):
+    """`paths` as parameters of a test, each in the pytest-xdist group of
+    its notebook, so that one worker executes a notebook once for every
+    test that reads its outputs (`executed_notebook`)."""
+    return [pytest.param(path, id=path.name,
+                         marks=pytest.mark.xdist_group(path.name))
+            for path in paths]
+
+
 @functools.cache
 def executed_notebook(path):
     """The notebook at `path` executed (`execute`), once a session.

@@ -13,6 +13,9 @@ import pytest
 import systems
 from systems import load_records, sweep
 
+# One worker of pytest-xdist runs them (clusters of their own, one port).
+pytestmark = pytest.mark.xdist_group('dask')
+
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
 LOOPS = {'pid': systems.pid_loop(),
          'adaptive': systems.adaptive_loop(monitor=False)}

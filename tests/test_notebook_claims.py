@@ -24,7 +24,7 @@ from typing import NamedTuple
 import nbformat
 import pytest
 
-from .conftest import executed_notebook
+from .conftest import executed_notebook, notebook_params
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / 'notebooks').glob('*.ipynb'))
 
@@ -146,14 +146,14 @@ def test_notebook_quotes_its_results_by_claims(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+@pytest.mark.parametrize('path', notebook_params(NOTEBOOKS))
 def test_every_claimed_number_is_what_its_cell_prints(path):
     wrong = disagreements(executed_notebook(path))
     assert not wrong, f'{path.name}:\n' + '\n'.join(wrong)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+@pytest.mark.parametrize('path', notebook_params(NOTEBOOKS))
 def test_outputs_need_no_internet(path):
     notebook = executed_notebook(path)
     online = [index for index, cell in enumerate(notebook.cells)
@@ -164,6 +164,7 @@ def test_outputs_need_no_internet(path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group('01_paper_reproduction.ipynb')
 def test_notebook_01_animation_is_an_embedded_gif():
     path = next(p for p in NOTEBOOKS if p.name.startswith('01_'))
     cells = [cell for cell in executed_notebook(path).cells

@@ -21,7 +21,7 @@ import pytest
 import blocks
 import systems
 
-from .conftest import execute, executed_notebook
+from .conftest import execute, executed_notebook, notebook_params
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / 'notebooks').glob('*.ipynb'))
 
@@ -155,7 +155,7 @@ def test_the_name_check_catches_a_missing_name(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+@pytest.mark.parametrize('path', notebook_params(NOTEBOOKS))
 def test_notebook_executes(path):
     executed_notebook(path)
 

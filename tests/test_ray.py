@@ -24,7 +24,8 @@ try:
 except ImportError:               # the 'ray' extra is not installed
     ray = None
 
-pytestmark = pytest.mark.slow
+# One worker of pytest-xdist runs them all, on one Ray of its own.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('ray')]
 
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
 LOOPS = {'pid': systems.pid_loop(),
