@@ -164,9 +164,18 @@ def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
         'the notebook did not open with an idle kernel')
     browser.execute_script(
         "window.jupyterapp.commands.execute('notebook:run-all-cells');")
-    # The last cell prints the redraw time once the slider cell has run.
-    _wait(browser, RUN_WAIT, lambda d: 'last redraw:' in d.find_element(
-        'tag name', 'body').text, 'the notebook did not run to its end')
+    # The last cell prints the redraw time once the slider cell has run:
+    # its output (not its source, which holds the same words) and an idle
+    # kernel say that every cell has run, so that the slider's message is
+    # not queued behind cells still running (under load, cold caches).
+    _wait(browser, RUN_WAIT, lambda d: d.execute_script(
+        "const outputs = document.querySelectorAll('.jp-OutputArea-output');"
+        "const done = Array.from(outputs).some("
+        " o => o.innerText.includes('last redraw:'));"
+        "const w = window.jupyterapp.shell.currentWidget;"
+        "const kernel = w.sessionContext.session.kernel;"
+        "return done && kernel.status === 'idle';"),
+        'the notebook did not run to its end')
     page = browser.find_element('tag name', 'body').text
     assert 'Error displaying widget' not in page
     assert 'Traceback' not in page
