@@ -65,7 +65,10 @@ def report():
     requirements = {'current': peak('i', 10.0), 'voltage': peak('u', 24.0),
                     'tracking': tracks(0.1, after=1.0),
                     'overshoot': overshoot(5.0)}
-    return systems.verify(loops, GRID, T, V, requirements)
+    # batch_size=1: each variant alone, as `simulate` runs it, so that the
+    # margins equal separate runs exactly on every path (numpy-path
+    # batches agree with them to the solver's tolerance only).
+    return systems.verify(loops, GRID, T, V, requirements, batch_size=1)
 
 
 def test_the_report_holds_each_margin_as_the_requirement_gives_it(report):

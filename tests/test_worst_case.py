@@ -27,14 +27,17 @@ def loop():
 @pytest.fixture(scope='module')
 def search(loop, tmp_path_factory):
     store = tmp_path_factory.mktemp('search') / 'search.db'
+    # batch_size=1: each run alone, as `simulate` runs it, so that the
+    # history equals separate runs exactly on every path (numpy-path
+    # batches agree with them to the solver's tolerance only).
     result = systems.worst_case(loop, LIMIT, BOX, T, V, budget=100, seed=1,
-                                grid=study_grid(), store=store)
+                                grid=study_grid(), store=store, batch_size=1)
     return store, result
 
 
 def test_the_grid_passes_and_the_search_finds_a_failing_plant(loop, search):
     grid = systems.verify({'adaptive': loop}, study_grid(), T, V,
-                          {'current': LIMIT})
+                          {'current': LIMIT}, batch_size=1)
     assert grid.passed, grid.summary()
     result = search[1]
     print(result, f'(grid: {grid.margins.min():.3f} A)')
@@ -58,7 +61,7 @@ def test_the_margin_is_re_simulated_and_the_variant_named(loop, search):
 def test_the_same_seed_gives_the_same_search_from_the_store(loop, search):
     store, first = search
     again = systems.worst_case(loop, LIMIT, BOX, T, V, budget=100, seed=1,
-                               grid=study_grid(), store=store)
+                               grid=study_grid(), store=store, batch_size=1)
     assert again.history == first.history
     assert again.variant == first.variant
     assert np.array_equal(again.points, first.points)
