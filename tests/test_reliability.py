@@ -80,6 +80,19 @@ def test_wrong_sign_of_b0_is_reported_as_divergence():
     assert isinstance(error, RuntimeError)
 
 
+#: The guard judges every solver step on the default route, except on
+#: odeint's (SUNDIALS hidden or missing), which has no step hook: there it
+#: judges the states at the output points, so a stall or a divergence is
+#: reported at the first output point after it (README, "The compiled
+#: path"), not at the step these tests count.
+per_step_guard = pytest.mark.skipif(
+    systems.paths.choose(systems.adaptive_loop(), warn=False).method
+    == 'odeint',
+    reason="the default route here is odeint, whose guard judges output "
+           "points, not steps")
+
+
+@per_step_guard
 def test_estimates_far_off_leave_the_bounds_within_a_few_hundred_steps():
     with pytest.raises(DivergenceError, match='diverged') as info:
         simulate(systems.adaptive_loop(), np.linspace(0, 5, 1001), 1.0,
@@ -104,6 +117,7 @@ WILD = {'lam1': 324.4, 'k2': 0.333, 'kp': 363.0, 'b0': 1.0, 'c1': 273.9,
         'lam2': 379.0}
 
 
+@per_step_guard
 @pytest.mark.parametrize('case, loop, span, params, tolerances', [
     # Steps collapse from 6 us to 0.2 us (pace 192,000/s at step 10,000,
     # 800,000/s by step 60,000).
