@@ -251,19 +251,16 @@ def rhs(t, y, ydot, data):
     return 0
 
 
-@cfunc(_JAC, cache={cache}, error_model='numpy')
-def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
-    # Forward differences, increments as SUNDIALS' dense difference
-    # quotient: sqrt(unit roundoff) * max(|x_j|, 1e-5).
-    nT = np.int64(carray(data, runtime.HEADER, np.float64)[2])
-    buffer = carray(data, runtime.HEADER + NP + (NU + 1) * nT, np.float64)
-    x = runtime.array_of(data, 0, y, N)
-    f0 = runtime.array_of(data, 0, fy, N)
-    work = runtime.array_of(data, 0, tmp1, N)
-    fj = runtime.array_of(data, 0, tmp2, N)
-    Jd = runtime.array_of(data, 1, J, N * N)
+@njit(cache={cache}, error_model='numpy')
+def difference_jacobian(t, x, f0, work, fj, buffer, J):
+    # Forward differences into J (flat; J[i + j * N] is entry (i, j): the
+    # column-major layout of CVODE's dense matrix, and, read row by row,
+    # odeint's col_deriv form), increments as SUNDIALS' dense difference
+    # quotient: sqrt(unit roundoff) * max(|x_j|, 1e-5); one right-hand
+    # side per column.  Whether every entry is finite.
     for k in range(N):
         work[k] = x[k]
+    finite = True
     for j in range(N):
         xj = x[j]
         increment = 1.4901161193847656e-08 * max(abs(xj), 1e-5)
@@ -272,11 +269,26 @@ def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
         work[j] = xj
         inverse = 1.0 / ((xj + increment) - xj)
         for i in range(N):
-            Jd[i + j * N] = (fj[i] - f0[i]) * inverse
-            if not abs(Jd[i + j * N]) < np.inf:
-                buffer[runtime.NOT_FINITE] += 1.0
-                return 1
-    return 0
+            J[i + j * N] = (fj[i] - f0[i]) * inverse
+            if not abs(J[i + j * N]) < np.inf:
+                finite = False
+    return finite
+
+
+@cfunc(_JAC, cache={cache}, error_model='numpy')
+def jacobian(t, y, fy, J, data, tmp1, tmp2, tmp3):
+    # CVODE's Jacobian; one that is not finite is a recoverable failure,
+    # counted in the buffer (as `rhs`).
+    nT = np.int64(carray(data, runtime.HEADER, np.float64)[2])
+    buffer = carray(data, runtime.HEADER + NP + (NU + 1) * nT, np.float64)
+    if difference_jacobian(t, runtime.array_of(data, 0, y, N),
+                           runtime.array_of(data, 0, fy, N),
+                           runtime.array_of(data, 0, tmp1, N),
+                           runtime.array_of(data, 0, tmp2, N), buffer,
+                           runtime.array_of(data, 1, J, N * N)):
+        return 0
+    buffer[runtime.NOT_FINITE] += 1.0
+    return 1
 
 
 @njit(cache={cache}, error_model='numpy')
@@ -311,21 +323,11 @@ def odeint_rhs(t, x, buffer, dx):
 @njit(cache={cache}, error_model='numpy')
 def odeint_jacobian(t, x, buffer, f0):
     # odeint's Dfun (tfirst=True, col_deriv=True: row j holds column j of
-    # the Jacobian), forward differences with the increments of `jacobian`;
-    # `f0` (odeint_rhs's `dx`) is free between calls.
-    fj = np.empty(N)
+    # the Jacobian); `f0` (odeint_rhs's `dx`) is free between calls.
     rhs_into(t, x, f0, buffer)
-    work = x.copy()
     J = np.empty((N, N))
-    for j in range(N):
-        xj = x[j]
-        increment = 1.4901161193847656e-08 * max(abs(xj), 1e-5)
-        work[j] = xj + increment
-        rhs_into(t, work, fj, buffer)
-        work[j] = xj
-        inverse = 1.0 / ((xj + increment) - xj)
-        for i in range(N):
-            J[j, i] = (fj[i] - f0[i]) * inverse
+    difference_jacobian(t, x, f0, np.empty(N), np.empty(N), buffer,
+                        J.reshape(N * N))
     return J
 '''
 

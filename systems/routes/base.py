@@ -14,8 +14,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ['Solver', 'CompiledSolver', 'Missing', 'SlowerRouteWarning',
-           'check_tolerances', 'checked_options', 'warn_slower']
+__all__ = ['Solver', 'AnyMethodSolver', 'CompiledSolver', 'Missing',
+           'SlowerRouteWarning', 'check_tolerances', 'checked_options',
+           'warn_slower']
 
 
 class Missing(NamedTuple):
@@ -109,6 +110,28 @@ class Solver:
 
     def __repr__(self):
         return f"<route {self.name!r} on the {self.path} path>"
+
+
+class AnyMethodSolver(Solver):
+    """A route that takes any `solve_ivp` method no other route claims,
+    with every `solve_ivp` option (a subclass gives `default_method`)."""
+
+    #: The `solve_ivp` method unless one is asked (set by the subclass).
+    default_method = None
+
+    names = ()
+
+    def asked_by(self, method):
+        """Any `solve_ivp` method (a name no other route claims)."""
+        from . import claimed
+        return method is None or method not in claimed()
+
+    def method_of(self, method):
+        return method or self.default_method
+
+    def check_options(self, kwargs, nstates):
+        check_tolerances(kwargs, nstates, per_state=True)
+        return kwargs
 
 
 class CompiledSolver(Solver):

@@ -11,13 +11,13 @@ import numpy as np
 
 from .. import fast
 from ..guard import control_failure
-from .base import Solver, check_tolerances
+from .base import AnyMethodSolver
 from .solve_ivp import DEFAULT_METHOD
 
 __all__ = ['PYTHON_CONTROL']
 
 
-class _PythonControl(Solver):
+class _PythonControl(AnyMethodSolver):
     name = 'python-control'
     path = 'python-control'
     failures = {'solver': "solve_ivp's method gave up (python-control's "
@@ -25,22 +25,10 @@ class _PythonControl(Solver):
                 'algebraic loop': "the loop's signals have no consistent "
                                   "values (python-control's sweeps)"}
 
-    names = ()
-
-    def asked_by(self, method):
-        """Any `solve_ivp` method (a name no other route claims)."""
-        from . import claimed
-        return method is None or method not in claimed()
-
-    def method_of(self, method):
-        return method or DEFAULT_METHOD
+    default_method = DEFAULT_METHOD
 
     def prepare(self, loop):
         return None
-
-    def check_options(self, kwargs, nstates):
-        check_tolerances(kwargs, nstates, per_state=True)
-        return kwargs
 
     def run(self, runner, run, params, method, options):
         """python-control's response, the guard run as a solve_ivp event.

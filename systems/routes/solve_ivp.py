@@ -12,7 +12,7 @@ nothing beyond the toolbox's own dependencies, and takes every
 from .. import fast
 from ..errors import SimulationError
 from ..guard import solver_failure, with_causes
-from .base import Solver, check_tolerances
+from .base import AnyMethodSolver
 
 __all__ = ['SOLVE_IVP', 'DEFAULT_METHOD']
 
@@ -20,28 +20,16 @@ __all__ = ['SOLVE_IVP', 'DEFAULT_METHOD']
 DEFAULT_METHOD = 'LSODA'
 
 
-class _SolveIVP(Solver):
+class _SolveIVP(AnyMethodSolver):
     name = 'solve_ivp'
     path = 'numpy'
     failures = {'solver': "solve_ivp's method gave up (its message says "
                           "why)"}
 
-    names = ()
-
-    def asked_by(self, method):
-        """Any `solve_ivp` method (a name no other route claims)."""
-        from . import claimed
-        return method is None or method not in claimed()
-
-    def method_of(self, method):
-        return method or DEFAULT_METHOD
+    default_method = DEFAULT_METHOD
 
     def prepare(self, loop):
         return fast.numpy_loop(loop)
-
-    def check_options(self, kwargs, nstates):
-        check_tolerances(kwargs, nstates, per_state=True)
-        return kwargs
 
     def run(self, runner, run, params, method, options):
         """The fast path's response; a solver failure as SimulationError."""
