@@ -151,7 +151,14 @@ def test_the_wrong_sign_of_b0_diverges_within_the_bounds_check():
     bounds = np.full(loop.nstates, 1e9)
     bounds[loop.state_labels.index('motor_i')] = 1e3
     bounds[loop.state_labels.index('arm_theta')] = 100.0
-    result = run(loop, x0=x0, bounds=bounds)
+    # simulate's budget: on odeint's route (no step hook) LSODA grinds on
+    # past the bound until an output interval takes the budget's steps
+    # (60 s at this file's BUDGET of 1e7).
+    budget = systems.guard.default_step_budget(TIMEPTS[0], TIMEPTS[-1])
+    kernel_loop = compiled.compile_kernels(loop)
+    result = kernel_loop.run(TIMEPTS, np.reshape(V, (1, -1)), x0,
+                             kernel_loop.packed(), bounds=bounds,
+                             budget=budget, **TOLERANCES)
     assert result.status == 'diverged'
     assert loop.state_labels[result.state] in ('motor_i', 'arm_theta')
     assert result.t < TIMEPTS[-1]

@@ -83,22 +83,33 @@ def test_wrong_sign_of_b0_is_reported_as_divergence():
 #: The guard judges every solver step on the default route, except on
 #: odeint's (SUNDIALS hidden or missing), which has no step hook: there it
 #: judges the states at the output points, so a stall or a divergence is
-#: reported at the first output point after it (README, "The compiled
-#: path"), not at the step these tests count.
-per_step_guard = pytest.mark.skipif(
-    systems.paths.choose(systems.adaptive_loop(), warn=False).method
-    == 'odeint',
-    reason="the default route here is odeint, whose guard judges output "
-           "points, not steps")
+#: reported at the first output point where it shows (README, "The
+#: compiled path"), with the steps LSODA took by then.
+def judges_each_step(loop):
+    """Whether `simulate`'s default route for `loop` checks every step."""
+    return systems.paths.choose(loop, warn=False).method != 'odeint'
 
 
-@per_step_guard
-def test_estimates_far_off_leave_the_bounds_within_a_few_hundred_steps():
-    with pytest.raises(DivergenceError, match='diverged') as info:
-        simulate(systems.adaptive_loop(), np.linspace(0, 5, 1001), 1.0,
+def test_estimates_far_off_are_stopped_early():
+    """Measured: on CVODE (or numpy's LSODA) 'motor_i' leaves its bound
+    within a few hundred steps; on odeint's route LSODA takes 10,000
+    steps in the first 0.04 s, no state past its bound at an output
+    point, and the stall rule stops it at the output point it fires.
+    """
+    loop = systems.adaptive_loop()
+    timepts = np.linspace(0, 5, 1001)
+    with pytest.raises(DivergenceError) as info:
+        simulate(loop, timepts, 1.0,
                  estimates={'b0': 0.05, 'a2': 500.0, 'a1': 50.0})
-    print(f"estimates far off: {info.value.steps} steps")
-    assert info.value.steps < 1000
+    error = info.value
+    print(f"estimates far off: {error.steps} steps, t = {error.time:.3g} s")
+    assert error.time < 0.5
+    if judges_each_step(loop):
+        assert 'diverged' in str(error) and error.steps < 1000
+    else:
+        assert error.time in timepts
+        assert 'diverged' in str(error) or (
+            'stalled' in str(error) and error.steps >= EVIDENCE)
 
 
 def test_state_bounds_can_be_tightened_by_label():
@@ -117,7 +128,6 @@ WILD = {'lam1': 324.4, 'k2': 0.333, 'kp': 363.0, 'b0': 1.0, 'c1': 273.9,
         'lam2': 379.0}
 
 
-@per_step_guard
 @pytest.mark.parametrize('case, loop, span, params, tolerances', [
     # Steps collapse from 6 us to 0.2 us (pace 192,000/s at step 10,000,
     # 800,000/s by step 60,000).
@@ -130,14 +140,20 @@ WILD = {'lam1': 324.4, 'k2': 0.333, 'kp': 363.0, 'b0': 1.0, 'c1': 273.9,
 ])
 def test_stuck_runs_stop_at_the_first_step_the_pace_is_judged(
         case, loop, span, params, tolerances):
+    """On odeint's route: at the first output point the pace is judged
+    (measured: 12,400, 38,300 and 12,000 steps, at 0.054, 0.05, 0.05 s)."""
+    timepts = np.linspace(0, span, 101)
     with pytest.raises(DivergenceError, match='stalled') as info:
-        simulate(loop, np.linspace(0, span, 101), 1.0, params=params,
+        simulate(loop, timepts, 1.0, params=params,
                  solve_ivp_kwargs=tolerances)
     error = info.value
     pace = error.steps / error.time
     print(f"{case}: stopped after {error.steps} steps at t = "
           f"{error.time:.3g} s, {pace:.3g} steps per simulated second")
-    assert error.steps == EVIDENCE
+    if judges_each_step(loop):
+        assert error.steps == EVIDENCE
+    else:
+        assert error.time in timepts and error.steps >= EVIDENCE
     assert pace > guard.STEPS_PER_SECOND
     assert 'raise step_budget' in str(error)
 
@@ -399,7 +415,11 @@ def test_a_valid_set_simulates_finitely_or_reports_divergence(params):
         resp = simulate(LOOP, SHORT, 1.0, params=params,
                         solve_ivp_kwargs={'rtol': 1e-6, 'atol': 1e-8})
     except DivergenceError as error:     # a clear failure, never a hang
-        assert error.steps <= guard.default_step_budget(0.0, SHORT[-1]) + 1
+        budget = guard.default_step_budget(0.0, SHORT[-1])
+        # odeint's route judges the budget at the output points: at most
+        # one interval late, whose steps LSODA caps at budget + 1.
+        late = 0 if judges_each_step(LOOP) else budget
+        assert error.steps <= budget + 1 + late
         return
     except SimulationError:
         return

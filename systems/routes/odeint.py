@@ -16,7 +16,10 @@ points, after the run.  A divergence or stall is therefore reported at
 the first output point where it shows (the time resolution of a report
 is the spacing of the time points), a state that leaves its bound and
 comes back between two output points is not seen, and a stuck run is cut
-short by LSODA's step limit per output interval (the step budget).
+short by LSODA's step limit per output interval (the step budget), so it
+may end with up to budget + 1 steps more than the budget.  After a fault
+LSODA grinds on until that limit or the interval's end: a run that goes
+wrong costs seconds here where CVODE stops in milliseconds.
 """
 
 import warnings
