@@ -43,6 +43,7 @@ import numpy as np
 from .stl import (
     EDGE_TOLERANCE,
     SIGNAL_UNITS,
+    OnFormula,
     Requirement,
     above,
     always,
@@ -69,18 +70,11 @@ def peak(signal, limit, *, unit=None):
 
 
 @dataclass(frozen=True)
-class Named(Requirement):
+class Named(OnFormula):
     """A requirement under a name of its own."""
 
     formula: Requirement
     name: str
-
-    @property
-    def unit(self):
-        return self.formula.unit
-
-    def signals(self):
-        return self.formula.signals()
 
     def trace(self, t, signals):
         return self.formula.trace(t, signals)

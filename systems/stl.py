@@ -16,9 +16,10 @@ import numpy as np
 
 from .errors import UnknownNameError
 
-__all__ = ['Requirement', 'Predicate', 'Temporal', 'Combination', 'below',
-           'above', 'within', 'always', 'eventually', 'both', 'either',
-           'signals_of', 'check_number', 'SIGNAL_UNITS', 'EDGE_TOLERANCE']
+__all__ = ['Requirement', 'OnFormula', 'Predicate', 'Temporal',
+           'Combination', 'below', 'above', 'within', 'always', 'eventually',
+           'both', 'either', 'signals_of', 'check_number', 'SIGNAL_UNITS',
+           'EDGE_TOLERANCE']
 
 #: Units of the loops' signals, for the margins of predicates on them.
 SIGNAL_UNITS = {'theta': 'rad', 'omega': 'rad/s', 'yr': 'rad',
@@ -77,6 +78,17 @@ class Requirement:
 
     def __str__(self):
         return self.name
+
+
+class OnFormula(Requirement):
+    """A requirement on one formula (``formula``): its unit and signals."""
+
+    @property
+    def unit(self):
+        return self.formula.unit
+
+    def signals(self):
+        return self.formula.signals()
 
 
 def _unit(signal, unit):
@@ -167,7 +179,7 @@ class _SparseExtremum:
 
 
 @dataclass(frozen=True)
-class Temporal(Requirement):
+class Temporal(OnFormula):
     """`always` or `eventually` of a formula over ``[t + start, t + end]``."""
 
     formula: Requirement
@@ -180,13 +192,6 @@ class Temporal(Requirement):
         window = '' if (self.start, self.end) == (0.0, math.inf) else \
             f'[{self.start:g}, {self.end:g}]'
         return f'{self.kind}{window}({self.formula.name})'
-
-    @property
-    def unit(self):
-        return self.formula.unit
-
-    def signals(self):
-        return self.formula.signals()
 
     def trace(self, t, signals):
         x = np.asarray(self.formula.trace(t, signals), dtype=float)

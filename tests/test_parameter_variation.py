@@ -35,6 +35,13 @@ from systems.studies import (
 GRID = study_grid()
 LABELS = [variant.label for variant in GRID]
 
+#: The study and the report are computed once, in one worker (a
+#: module-scoped fixture is computed in each worker that runs one of its
+#: tests), and left out of CI's pass without the compiled path (84 runs
+#: of 21 s each, twice, are minutes on the numpy path).
+pytestmark = [pytest.mark.xdist_group('parameter_variation'),
+              pytest.mark.many_runs]
+
 
 @pytest.fixture(scope='module')
 def study_records(tmp_path_factory):

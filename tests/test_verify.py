@@ -196,6 +196,7 @@ def test_my_controller_case_by_case(my_report, variant, requirement):
     assert check.passed, check
 
 
+@pytest.mark.many_runs      # 4 loops x 21 variants
 def test_python_m_systems_verify_prints_the_report(capsys):
     from systems.verify import main
     report = main(['--resolution', '0'])           # on the 5 ms samples

@@ -17,6 +17,8 @@ from systems.worst_case import box_variant
 T, V = systems.setpoint_steps([0.5, 2.5, -1.0], 3.0)
 BOX = {'payload': (0, 3), 'friction': (0.5, 5), 'resistance': (0.7, 1.3)}
 LIMIT = peak('i', 15.8)
+#: The search of the 100 evaluations and the tests that read it.
+many_runs = pytest.mark.many_runs
 
 
 @pytest.fixture(scope='module')
@@ -35,6 +37,7 @@ def search(loop, tmp_path_factory):
     return store, result
 
 
+@many_runs
 def test_the_grid_passes_and_the_search_finds_a_failing_plant(loop, search):
     grid = systems.verify({'adaptive': loop}, study_grid(), T, V,
                           {'current': LIMIT}, batch_size=1)
@@ -47,6 +50,7 @@ def test_the_grid_passes_and_the_search_finds_a_failing_plant(loop, search):
     assert np.array_equal(result.history[:21], grid.margins[0, :, 0])
 
 
+@many_runs
 def test_the_margin_is_re_simulated_and_the_variant_named(loop, search):
     result = search[1]
     assert set(result.variant.factors) == set(BOX)
@@ -58,6 +62,7 @@ def test_the_margin_is_re_simulated_and_the_variant_named(loop, search):
     assert result.points.shape == (result.evaluations, 3)
 
 
+@many_runs
 def test_the_same_seed_gives_the_same_search_from_the_store(loop, search):
     store, first = search
     again = systems.worst_case(loop, LIMIT, BOX, T, V, budget=100, seed=1,

@@ -306,12 +306,30 @@ def outputs(times, X, buffer, Y):
 
 
 @njit(cache={cache}, error_model='numpy')
-def odeint_rhs(t, x, buffer, dx):
+def odeint_frozen(t, x, bounds, fault):
+    # Whether a run of odeint is frozen: once it is given a state past its
+    # bound or not finite, with `fault[0]` 0 (1 then, `fault[1]` the
+    # time; -1: never), its derivatives are 0 from then on, so that LSODA
+    # ends quickly after a fault (systems.routes.odeint makes the report
+    # again, unfrozen, up to there).
+    if fault[0] == 0.0:
+        for i in range(N):
+            if not abs(x[i]) <= bounds[i]:
+                fault[0], fault[1] = 1.0, t
+                return True
+    return fault[0] > 0.0
+
+
+@njit(cache={cache}, error_model='numpy')
+def odeint_rhs(t, x, buffer, dx, bounds, fault):
     # scipy.integrate.odeint's right-hand side (tfirst=True), into `dx`
     # (given back: odeint copies it; boxing an array given costs less than
     # a new one).  A derivative that is not finite is counted in the
     # buffer, for the error the run ends with (LSODA has no recoverable
     # failure).
+    if odeint_frozen(t, x, bounds, fault):
+        dx[:] = 0.0
+        return dx
     rhs_into(t, x, dx, buffer)
     for i in range(N):
         if not abs(dx[i]) < np.inf:
@@ -321,11 +339,13 @@ def odeint_rhs(t, x, buffer, dx):
 
 
 @njit(cache={cache}, error_model='numpy')
-def odeint_jacobian(t, x, buffer, f0):
+def odeint_jacobian(t, x, buffer, f0, bounds, fault):
     # odeint's Dfun (tfirst=True, col_deriv=True: row j holds column j of
     # the Jacobian); `f0` (odeint_rhs's `dx`) is free between calls.
+    J = np.zeros((N, N))
+    if odeint_frozen(t, x, bounds, fault):
+        return J
     rhs_into(t, x, f0, buffer)
-    J = np.empty((N, N))
     difference_jacobian(t, x, f0, np.empty(N), np.empty(N), buffer,
                         J.reshape(N * N))
     return J

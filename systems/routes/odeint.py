@@ -17,12 +17,15 @@ the first output point where it shows (the time resolution of a report
 is the spacing of the time points), a state that leaves its bound and
 comes back between two output points is not seen, and a stuck run is cut
 short by LSODA's step limit per output interval (the step budget), so it
-may end with up to budget + 1 steps more than the budget.  After a fault
-LSODA grinds on until that limit or the interval's end: a run that goes
-wrong costs seconds here where CVODE stops in milliseconds.
+may end with up to budget + 1 steps more than the budget.  A run where a
+state passes its bound is located first and made again up to there
+(`_Runner`), so that LSODA does not grind on after the fault (a wrong
+sign of b0 over 5 s: 0.02 s instead of 3.6 s); a run that stalls with
+every state within its bounds runs to its budget.
 """
 
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 
@@ -62,33 +65,89 @@ def _first_past(X, bounds):
 
 
 class _Runner:
-    """A `KernelLoop` integrated by odeint: `run` integrates once."""
+    """A `KernelLoop` integrated by odeint: `run` integrates once.
+
+    A run that goes wrong is located first: the generated right-hand
+    side freezes (derivatives 0) once it is given a state past its bound,
+    so that LSODA ends quickly instead of grinding on after the fault.
+    Then the run is made again, unfrozen, up to the first output point
+    at or past the time of that state and the one after; where those
+    rows show the fault, they are the report (the same rows, step for
+    step, as a run over all the output points: LSODA's steps do not
+    depend on the output points after them); where they do not (a trial
+    state of LSODA's past a bound that its steps never kept), the whole
+    run is made unfrozen.  A run that goes well is integrated once.
+    """
+
+    #: Whether a run that goes wrong is located first (False: every run
+    #: integrated once, unfrozen, as the report is made in any case).
+    locate = True
 
     def __init__(self, kernel_loop):
         self.kernel_loop = kernel_loop
 
     def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
             max_step=0.0, first_step=0.0, t_eval=None):
-        """Integrate once; a `systems.compiled.loop.Run` (see the module
-        notes for what the guard sees)."""
+        """Integrate; a `systems.compiled.loop.Run` (see the module notes
+        for what the guard sees)."""
+        from ..compiled import runtime
+        T, t_eval, buffer = self.kernel_loop.buffer(timepts, inputs, P,
+                                                    t_eval)
+        bounds = np.asarray(bounds, dtype=float)
+        solve = _Solve(self.kernel_loop.module, np.array(x0, dtype=float),
+                       buffer, bounds, int(budget), t_eval[-1],
+                       {'rtol': rtol, 'atol': atol, 'h0': first_step,
+                        'hmax': max_step})
+        fault = np.array([0.0 if self.locate else -1.0, 0.0])
+        report = solve(t_eval, fault)
+        if fault[0] > 0.0:
+            located = int(np.searchsorted(t_eval, fault[1])) + 2
+            if located < t_eval.size:
+                report = solve(t_eval[:located], np.array([-1.0, 0.0]))
+                if report.info.status == runtime.STATUS['done']:
+                    report = None
+            else:
+                report = None
+            if report is None:
+                report = solve(t_eval, np.array([-1.0, 0.0]))
+        return self.kernel_loop.result(report.times, report.states, buffer,
+                                       report.info, report.message)
+
+
+class _Report(NamedTuple):
+    """What the guard makes of one odeint run."""
+
+    times: np.ndarray
+    states: np.ndarray           # (m, n)
+    info: object                 # a `systems.compiled.runtime.Info`
+    message: str                 # odeint's, for a solver failure
+
+
+class _Solve(NamedTuple):
+    """One loop's odeint runs: ``solve(t_eval, fault)`` is a `_Report`."""
+
+    module: object
+    x0: np.ndarray
+    buffer: np.ndarray
+    bounds: np.ndarray
+    budget: int
+    tf: float
+    options: dict
+
+    def __call__(self, t_eval, fault):
         from scipy.integrate import ODEintWarning, odeint
 
         from ..compiled import runtime
-        module = self.kernel_loop.module
-        T, t_eval, buffer = self.kernel_loop.buffer(timepts, inputs, P,
-                                                    t_eval)
-        x0 = np.array(x0, dtype=float)
-        bounds = np.asarray(bounds, dtype=float)
-        budget = int(budget)
+        module, budget, buffer = self.module, self.budget, self.buffer
+        buffer[runtime.NOT_FINITE] = 0.0
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always', ODEintWarning)
             X, info = odeint(
-                module.odeint_rhs, x0, t_eval,
-                args=(buffer, np.empty(x0.size)),
+                module.odeint_rhs, self.x0, t_eval,
+                args=(buffer, np.empty(self.x0.size), self.bounds, fault),
                 Dfun=module.odeint_jacobian, col_deriv=True,
-                full_output=True, rtol=rtol, atol=atol, h0=first_step,
-                hmax=max_step, mxstep=budget + 1, printmessg=False,
-                tfirst=True)
+                full_output=True, mxstep=budget + 1, printmessg=False,
+                tfirst=True, **self.options)
         failed = any(issubclass(w.category, ODEintWarning) for w in caught)
         steps = np.concatenate([[0], info['nst']]).astype(np.int64)
         reached = np.concatenate([[t_eval[0]], info['tcur']])
@@ -101,8 +160,8 @@ class _Runner:
             times = np.append(times, reached[filled])
         X, steps = X[:times.size], steps[:times.size]
         status, row, state, value = runtime.STATUS['done'], None, 0, 0.0
-        past = _first_past(X, bounds)
-        stalled = _first_stall(steps, times, t_eval[-1], budget)
+        past = _first_past(X, self.bounds)
+        stalled = _first_stall(steps, times, self.tf, budget)
         if past is not None and (stalled is None or past[0] <= stalled):
             row, state = past
             value = float(X[row, state])
@@ -122,8 +181,7 @@ class _Runner:
         message = info['message'] if status == -1 else ''
         if row is not None and status != -1:
             times, X = times[:-1], X[:-1]     # the states before the fault
-        return self.kernel_loop.result(times, np.ascontiguousarray(X),
-                                       buffer, result, message)
+        return _Report(times, np.ascontiguousarray(X), result, message)
 
 
 def _first_stall(steps, times, tf, budget):
