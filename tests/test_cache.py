@@ -33,9 +33,9 @@ from systems import compiled
 
 from .conftest import scaled_difference
 
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.compiling, pytest.mark.skipif(
     compiled.unavailable() is not None,
-    reason=f"compiled path unavailable: {compiled.unavailable()}")
+    reason=f"compiled path unavailable: {compiled.unavailable()}")]
 
 TIMEPTS, V = systems.setpoint_steps([0.0, 0.4], hold=1.0)
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}

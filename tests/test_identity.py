@@ -24,6 +24,10 @@ from systems import compiled
 
 from .conftest import scaled_difference
 
+#: Compiling, the same whichever compiled route then runs (CI leaves it
+#: out of its pass with SUNDIALS hidden).
+pytestmark = pytest.mark.compiling
+
 ROOT = Path(__file__).parents[1]
 TIMEPTS, V = systems.setpoint_steps([1.0], hold=3.0)
 TOLERANCE = 1e-5        # CVODE against LSODA at simulate's tolerances

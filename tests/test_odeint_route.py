@@ -82,13 +82,17 @@ def _cases():
 
 CASES = _cases()
 
-#: Each case's status, and how many odeint runs it takes located: one
-#: where no state is past a bound, two where the run made again up to
-#: the fault shows it, three where it does not.
+#: Each case's status, and how many odeint runs it takes located (the
+#: first one frozen at the fault, then unfrozen up to it and on, twice as
+#: many points each time, until the rows show it; measured): one where
+#: nothing freezes the run; two where the first run made again shows the
+#: fault; more where it does not yet (estimates far off: the stall rule
+#: holds for the calls before it holds for the steps at an output point;
+#: a bound passed between output points: never, so on to the end).
 EXPECTED = {'wrong sign of b0': ('diverged', 2),
-            'estimates far off': ('stalled', 3),
+            'estimates far off': ('stalled', 4),
             'overshoot past a bound': ('diverged', 2),
-            'a bound passed between output points': ('done', 3)}
+            'a bound passed between output points': ('done', 5)}
 
 
 @pytest.fixture
@@ -116,8 +120,9 @@ def test_a_located_run_is_reported_as_the_unfrozen_run(case, solves,
     print(f"{case}: {located.status} at t = {located.t:.4g} s, "
           f"{located.steps} steps; odeint runs of {made} points")
     assert (located.status, len(made)) == EXPECTED[case]
-    if len(made) == 2:          # made again up to the fault only
-        assert made[1] < made[0] == timepts.size
+    assert made[0] == timepts.size and made[1] < made[0]
+    for before, after in zip(made[1:], made[2:], strict=False):
+        assert after == min(2 * before, timepts.size)
     for field in located._fields:
         a, b = getattr(located, field), getattr(unfrozen, field)
         if isinstance(a, np.ndarray):

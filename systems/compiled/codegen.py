@@ -306,17 +306,24 @@ def outputs(times, X, buffer, Y):
 
 
 @njit(cache={cache}, error_model='numpy')
-def odeint_frozen(t, x, bounds, fault):
-    # Whether a run of odeint is frozen: once it is given a state past its
-    # bound or not finite, with `fault[0]` 0 (1 then, `fault[1]` the
-    # time; -1: never), its derivatives are 0 from then on, so that LSODA
-    # ends quickly after a fault (systems.routes.odeint makes the report
+def odeint_frozen(t, x, bounds, fault, call):
+    # Whether a run of odeint is frozen: its derivatives are 0 from the
+    # first call, with `fault[0]` 0 (-1: never), that is given a state
+    # past its bound or not finite, or where the stall rule holds for the
+    # right-hand side's calls, at least LSODA's steps (fault: 0 or 1, the
+    # time, the calls, t0, the span, the budget), so that LSODA ends
+    # quickly after a fault (systems.routes.odeint makes the report
     # again, unfrozen, up to there).
     if fault[0] == 0.0:
+        fault[2] += call
+        if runtime.stall_code(np.int64(fault[2]), t - fault[3], fault[4],
+                              np.int64(fault[5])) != 0:
+            fault[0] = 1.0
         for i in range(N):
             if not abs(x[i]) <= bounds[i]:
-                fault[0], fault[1] = 1.0, t
-                return True
+                fault[0] = 1.0
+        if fault[0] > 0.0:
+            fault[1] = t
     return fault[0] > 0.0
 
 
@@ -327,7 +334,7 @@ def odeint_rhs(t, x, buffer, dx, bounds, fault):
     # a new one).  A derivative that is not finite is counted in the
     # buffer, for the error the run ends with (LSODA has no recoverable
     # failure).
-    if odeint_frozen(t, x, bounds, fault):
+    if odeint_frozen(t, x, bounds, fault, 1.0):
         dx[:] = 0.0
         return dx
     rhs_into(t, x, dx, buffer)
@@ -343,7 +350,7 @@ def odeint_jacobian(t, x, buffer, f0, bounds, fault):
     # odeint's Dfun (tfirst=True, col_deriv=True: row j holds column j of
     # the Jacobian); `f0` (odeint_rhs's `dx`) is free between calls.
     J = np.zeros((N, N))
-    if odeint_frozen(t, x, bounds, fault):
+    if odeint_frozen(t, x, bounds, fault, 0.0):
         return J
     rhs_into(t, x, f0, buffer)
     difference_jacobian(t, x, f0, np.empty(N), np.empty(N), buffer,

@@ -18,10 +18,10 @@ is the spacing of the time points), a state that leaves its bound and
 comes back between two output points is not seen, and a stuck run is cut
 short by LSODA's step limit per output interval (the step budget), so it
 may end with up to budget + 1 steps more than the budget.  A run where a
-state passes its bound is located first and made again up to there
-(`_Runner`), so that LSODA does not grind on after the fault (a wrong
-sign of b0 over 5 s: 0.02 s instead of 3.6 s); a run that stalls with
-every state within its bounds runs to its budget.
+state passes its bound or that stalls is located first and made again up
+to there (`_Runner`), so that LSODA does not grind on after the fault (a
+wrong sign of b0 over 5 s: 0.02 s instead of 3.6 s; Ti = 1e-7 s: 0.5 s
+instead of 14 s).
 """
 
 import warnings
@@ -68,15 +68,16 @@ class _Runner:
     """A `KernelLoop` integrated by odeint: `run` integrates once.
 
     A run that goes wrong is located first: the generated right-hand
-    side freezes (derivatives 0) once it is given a state past its bound,
-    so that LSODA ends quickly instead of grinding on after the fault.
-    Then the run is made again, unfrozen, up to the first output point
-    at or past the time of that state and the one after; where those
-    rows show the fault, they are the report (the same rows, step for
-    step, as a run over all the output points: LSODA's steps do not
-    depend on the output points after them); where they do not (a trial
-    state of LSODA's past a bound that its steps never kept), the whole
-    run is made unfrozen.  A run that goes well is integrated once.
+    side freezes (derivatives 0) once it is given a state past its bound
+    or the stall rule holds for its calls (at least LSODA's steps), so
+    that LSODA ends quickly instead of grinding on after the fault.  Then
+    the run is made again, unfrozen, up to the first output point at or
+    past the time of the freeze and the one after, then up to twice as
+    many points, and so on, until its rows show the fault (they are the
+    report: the same rows, step for step, as a run over all the output
+    points, for LSODA's steps do not depend on the output points after
+    them) or it covers all the points.  A run that goes well and never
+    freezes is integrated once.
     """
 
     #: Whether a run that goes wrong is located first (False: every run
@@ -98,18 +99,19 @@ class _Runner:
                        buffer, bounds, int(budget), t_eval[-1],
                        {'rtol': rtol, 'atol': atol, 'h0': first_step,
                         'hmax': max_step})
-        fault = np.array([0.0 if self.locate else -1.0, 0.0])
+        span = t_eval[-1] - t_eval[0]
+        fault = np.array([0.0 if self.locate else -1.0, 0.0, 0.0,
+                          t_eval[0], span, budget])
         report = solve(t_eval, fault)
-        if fault[0] > 0.0:
-            located = int(np.searchsorted(t_eval, fault[1])) + 2
-            if located < t_eval.size:
-                report = solve(t_eval[:located], np.array([-1.0, 0.0]))
-                if report.info.status == runtime.STATUS['done']:
-                    report = None
-            else:
-                report = None
-            if report is None:
-                report = solve(t_eval, np.array([-1.0, 0.0]))
+        if fault[0] > 0.0:       # made again, unfrozen, up to the fault
+            unfrozen = np.array([-1.0, 0.0, 0.0, t_eval[0], span, budget])
+            size = int(np.searchsorted(t_eval, fault[1])) + 2
+            while True:
+                report = solve(t_eval[:size], unfrozen)
+                if size >= t_eval.size or \
+                        report.info.status != runtime.STATUS['done']:
+                    break
+                size *= 2         # the fault not shown yet: further
         return self.kernel_loop.result(report.times, report.states, buffer,
                                        report.info, report.message)
 
