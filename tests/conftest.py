@@ -11,6 +11,16 @@ import pytest
 from systems import NOMINAL_PLANT
 
 
+def pytest_collection_modifyitems(config, items):
+    """The longest cases (marker slow) first, the rest in their order.
+
+    pytest-xdist hands tests out in collection order: a long case (20
+    notebook runs, a browser, minutes of simulated time) handed out last
+    keeps one worker busy while the other has nothing left to do.
+    """
+    items.sort(key=lambda item: item.get_closest_marker('slow') is None)
+
+
 @pytest.fixture
 def half_estimates():
     """Initial estimates at half the nominal plant's true values."""

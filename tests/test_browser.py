@@ -131,11 +131,19 @@ def browser(tmp_path_factory):
 
 
 def _wait(driver, seconds, condition, what):
+    """`condition`'s value once true; it is asked again where an element
+    it reads was replaced meanwhile (a figure redrawn)."""
+    from selenium.common.exceptions import (
+        StaleElementReferenceException,
+        TimeoutException,
+    )
     from selenium.webdriver.support.ui import WebDriverWait
     try:
-        return WebDriverWait(driver, seconds, poll_frequency=0.5).until(
-            lambda d: condition(d))
-    except Exception as error:              # selenium's TimeoutException
+        return WebDriverWait(
+            driver, seconds, poll_frequency=0.5,
+            ignored_exceptions=(StaleElementReferenceException,)).until(
+                lambda d: condition(d))
+    except TimeoutException as error:
         text = driver.find_element('tag name', 'body').text[-2000:]
         raise AssertionError(f"{what} (after {seconds} s); the page ends "
                              f"with:\n{text}") from error
