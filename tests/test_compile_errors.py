@@ -16,8 +16,8 @@ import blocks
 import systems
 from systems import compiled
 
-#: Compiling, the same whichever compiled route then runs (CI leaves it
-#: out of its pass with SUNDIALS hidden).
+#: Compiling, the same whichever compiled route then runs (left out of
+#: the pass with SUNDIALS hidden).
 pytestmark = pytest.mark.compiling
 
 TIMEPTS, V = systems.setpoint_steps([0.0, 0.4], hold=1.0)

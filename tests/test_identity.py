@@ -24,8 +24,8 @@ from systems import compiled
 
 from .conftest import scaled_difference
 
-#: Compiling, the same whichever compiled route then runs (CI leaves it
-#: out of its pass with SUNDIALS hidden).
+#: Compiling, the same whichever compiled route then runs (left out of
+#: the pass with SUNDIALS hidden).
 pytestmark = pytest.mark.compiling
 
 ROOT = Path(__file__).parents[1]
