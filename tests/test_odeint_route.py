@@ -101,9 +101,9 @@ def solves(monkeypatch):
     calls = []
     solve = odeint_route._Solve.__call__
 
-    def counted(self, t_eval, fault):
+    def counted(self, t_eval, locate=False):
         calls.append(t_eval.size)
-        return solve(self, t_eval, fault)
+        return solve(self, t_eval, locate)
 
     monkeypatch.setattr(odeint_route._Solve, '__call__', counted)
     return calls

@@ -19,9 +19,8 @@ comes back between two output points is not seen, and a stuck run is cut
 short by LSODA's step limit per output interval (the step budget), so it
 may end with up to budget + 1 steps more than the budget.  A run where a
 state passes its bound or that stalls is located first and made again up
-to there (`_Runner`), so that LSODA does not grind on after the fault (a
-wrong sign of b0 over 5 s: 0.02 s instead of 3.6 s; Ti = 1e-7 s: 0.5 s
-instead of 14 s).
+to there (`_Runner`), so that LSODA does not grind on after the fault
+(``python benchmarks/bench_odeint_faults.py`` prints what that saves).
 """
 
 import warnings
@@ -99,15 +98,11 @@ class _Runner:
                        buffer, bounds, int(budget), t_eval[-1],
                        {'rtol': rtol, 'atol': atol, 'h0': first_step,
                         'hmax': max_step})
-        span = t_eval[-1] - t_eval[0]
-        fault = np.array([0.0 if self.locate else -1.0, 0.0, 0.0,
-                          t_eval[0], span, budget])
-        report = solve(t_eval, fault)
-        if fault[0] > 0.0:       # made again, unfrozen, up to the fault
-            unfrozen = np.array([-1.0, 0.0, 0.0, t_eval[0], span, budget])
-            size = int(np.searchsorted(t_eval, fault[1])) + 2
+        report = solve(t_eval, self.locate)
+        if report.frozen_at is not None:  # made again, unfrozen, up to it
+            size = int(np.searchsorted(t_eval, report.frozen_at)) + 2
             while True:
-                report = solve(t_eval[:size], unfrozen)
+                report = solve(t_eval[:size])
                 if size >= t_eval.size or \
                         report.info.status != runtime.STATUS['done']:
                     break
@@ -123,10 +118,12 @@ class _Report(NamedTuple):
     states: np.ndarray           # (m, n)
     info: object                 # a `systems.compiled.runtime.Info`
     message: str                 # odeint's, for a solver failure
+    frozen_at: float = None      # where a located run froze, if it did
 
 
 class _Solve(NamedTuple):
-    """One loop's odeint runs: ``solve(t_eval, fault)`` is a `_Report`."""
+    """One loop's odeint runs: ``solve(t_eval, locate)`` is a `_Report`
+    (`locate`: freeze at a fault, see `_Runner`)."""
 
     module: object
     x0: np.ndarray
@@ -136,11 +133,16 @@ class _Solve(NamedTuple):
     tf: float
     options: dict
 
-    def __call__(self, t_eval, fault):
+    def __call__(self, t_eval, locate=False):
         from scipy.integrate import ODEintWarning, odeint
 
         from ..compiled import runtime
         module, budget, buffer = self.module, self.budget, self.buffer
+        # The generated right-hand side's (`codegen.odeint_frozen`):
+        # locating (0, 1 once frozen) or not (-1), the time frozen, the
+        # calls, and the stall rule's t0, span and budget.
+        fault = np.array([0.0 if locate else -1.0, 0.0, 0.0, t_eval[0],
+                          self.tf - t_eval[0], budget])
         buffer[runtime.NOT_FINITE] = 0.0
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always', ODEintWarning)
@@ -183,7 +185,8 @@ class _Solve(NamedTuple):
         message = info['message'] if status == -1 else ''
         if row is not None and status != -1:
             times, X = times[:-1], X[:-1]     # the states before the fault
-        return _Report(times, np.ascontiguousarray(X), result, message)
+        return _Report(times, np.ascontiguousarray(X), result, message,
+                       fault[1] if fault[0] > 0.0 else None)
 
 
 def _first_stall(steps, times, tf, budget):
