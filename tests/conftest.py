@@ -56,6 +56,21 @@ def timeout_cause():
             "have the ipykernel 7 hang): time the notebook's cells by hand")
 
 
+def notebook_client(notebook, folder, timeout=CELL_TIMEOUT):
+    """An nbclient client that runs `notebook` in a fresh kernel whose
+    working folder is `folder`, each cell for at most `timeout` seconds.
+
+    Its kernel client reads with `kernel_client.PolledChannel`: nbclient's
+    own can miss a reply and wait out the timeout without a word.
+    """
+    from nbclient import NotebookClient
+
+    from .kernel_client import KernelManager
+    return NotebookClient(notebook, timeout=timeout, kernel_name='python3',
+                          kernel_manager_class=KernelManager,
+                          resources={'metadata': {'path': str(folder)}})
+
+
 def execute(path, timeout=CELL_TIMEOUT):
     """Run a notebook top to bottom in a fresh kernel, headless.
 
@@ -64,12 +79,10 @@ def execute(path, timeout=CELL_TIMEOUT):
     fails the test, naming the likely cause.  Returns the notebook with
     its outputs.
     """
-    from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError
     path = Path(path)
     notebook = nbformat.read(path, as_version=4)
-    client = NotebookClient(notebook, timeout=timeout, kernel_name='python3',
-                            resources={'metadata': {'path': str(path.parent)}})
+    client = notebook_client(notebook, path.parent, timeout)
     try:
         client.execute()
     except CellTimeoutError as error:

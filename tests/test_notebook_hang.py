@@ -6,7 +6,11 @@ client waits, and a cell never finishes.  The test and notebooks extras
 pin ipykernel below 7; this test runs a widget notebook 20 times in a
 row, each in a fresh kernel as `test_notebooks` runs the teaching
 notebooks, with a 30 s cell timeout (after a first run that fills the
-compiled cache where it is empty).
+compiled cache where it is empty).  The kernels are read with
+`kernel_client.PolledChannel` (`conftest.notebook_client`): nbclient's
+own read can miss a reply and wait out the whole timeout without a word,
+which cost this test up to 600 s and hid what it is here to catch.  A
+kernel that leaves a request unread still fails its cell at the timeout.
 
 The notebook run is tests/data/widget_notebook.ipynb, not a teaching
 notebook: even the cheapest of those runs too long to be run 20 times in

@@ -13,7 +13,6 @@ import control as ct
 import nbformat
 import numpy as np
 import pytest
-from nbclient import NotebookClient
 
 import systems
 from systems import (
@@ -25,6 +24,8 @@ from systems import (
     sweep,
 )
 from systems.records import RECORD_FIELDS
+
+from .conftest import notebook_client
 
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
 LOOPS = {'pid': systems.pid_loop(),
@@ -228,8 +229,7 @@ def test_the_notebook_bar_needs_ipywidgets_and_never_warns(tmp_path):
         nbformat.v4.new_code_cell(code), nbformat.v4.new_code_cell(
             hide + code.replace('[{}]', "[{'kp': 30.0}]"))])
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    NotebookClient(notebook, timeout=120, kernel_name='python3',
-                   resources={'metadata': {'path': root}}).execute()
+    notebook_client(notebook, root, timeout=120).execute()
     widget, text = ([output for output in cell.outputs]
                     for cell in notebook.cells)
     assert any('application/vnd.jupyter.widget-view+json'
