@@ -69,7 +69,8 @@ def _free_port():
 
 @pytest.fixture(scope='module')
 def jupyterlab(tmp_path_factory):
-    """URL base and token of a JupyterLab serving a copy of the notebooks."""
+    """URL base, token and log file of a JupyterLab serving a copy of the
+    notebooks."""
     root = tmp_path_factory.mktemp('notebooks')
     for path in NOTEBOOKS.glob('*.ipynb'):
         shutil.copy(path, root)       # autosave writes here, not the repo
@@ -104,7 +105,7 @@ def jupyterlab(tmp_path_factory):
                     pytest.fail('JupyterLab did not start:\n'
                                 + (runtime / 'server.log').read_text()[-3000:])
                 time.sleep(0.5)
-        yield base, token
+        yield base, token, runtime / 'server.log'
     finally:
         server.terminate()
         try:
@@ -130,9 +131,26 @@ def browser(tmp_path_factory):
     driver.quit()
 
 
-def _wait(driver, seconds, condition, what):
+#: The open notebook as its model holds it, not as the page shows it
+#: (JupyterLab renders cells out of view lazily): whether an output says
+#: 'last redraw:', the kernel's status, the code cells not run yet.
+NOTEBOOK_STATE = (
+    "const w = window.jupyterapp.shell.currentWidget;"
+    "const cells = w.content.model.toJSON().cells;"
+    "const text = o => [].concat(o.text || (o.data && o.data['text/plain'])"
+    " || []).join('');"
+    "return {done: cells.some(c => (c.outputs || []).some("
+    "  o => text(o).includes('last redraw:'))),"
+    " kernel: w.sessionContext.session.kernel.status,"
+    " unrun: cells.flatMap((c, i) => c.cell_type === 'code' &&"
+    "  c.execution_count == null ? [i] : [])};")
+
+
+def _wait(driver, seconds, condition, what, explain=None):
     """`condition`'s value once true; it is asked again where an element
-    it reads was replaced meanwhile (a figure redrawn)."""
+    it reads was replaced meanwhile (a figure redrawn).  After `seconds`,
+    an AssertionError says `what`, then `explain(driver)` where given,
+    then how the page ends."""
     from selenium.common.exceptions import (
         StaleElementReferenceException,
         TimeoutException,
@@ -144,9 +162,10 @@ def _wait(driver, seconds, condition, what):
             ignored_exceptions=(StaleElementReferenceException,)).until(
                 lambda d: condition(d))
     except TimeoutException as error:
+        why = f"; {explain(driver)}" if explain else ''
         text = driver.find_element('tag name', 'body').text[-2000:]
-        raise AssertionError(f"{what} (after {seconds} s); the page ends "
-                             f"with:\n{text}") from error
+        raise AssertionError(f"{what} (after {seconds} s){why}; the page "
+                             f"ends with:\n{text}") from error
 
 
 def _figure_under(slider):
@@ -161,7 +180,7 @@ def _figure_under(slider):
 def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
                                                           browser):
     from selenium.webdriver.common.keys import Keys
-    base, token = jupyterlab
+    base, token, server_log = jupyterlab
     browser.get(f'{base}/lab/tree/{NOTEBOOK}?token={token}&reset')
     _wait(browser, RUN_WAIT, lambda d: d.execute_script(
         "const app = window.jupyterapp;"
@@ -176,14 +195,23 @@ def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
     # its output (not its source, which holds the same words) and an idle
     # kernel say that every cell has run, so that the slider's message is
     # not queued behind cells still running (under load, cold caches).
-    _wait(browser, RUN_WAIT, lambda d: d.execute_script(
-        "const outputs = document.querySelectorAll('.jp-OutputArea-output');"
-        "const done = Array.from(outputs).some("
-        " o => o.innerText.includes('last redraw:'));"
-        "const w = window.jupyterapp.shell.currentWidget;"
-        "const kernel = w.sessionContext.session.kernel;"
-        "return done && kernel.status === 'idle';"),
-        'the notebook did not run to its end')
+    # Both are read from the notebook's model: the page may not have
+    # rendered a cell out of view.
+    def ran(driver):
+        state = driver.execute_script(NOTEBOOK_STATE)
+        return state['done'] and state['kernel'] == 'idle'
+
+    def state(driver):
+        state = driver.execute_script(NOTEBOOK_STATE)
+        return (f"kernel {state['kernel']}, the output 'last redraw:' "
+                f"{'shown' if state['done'] else 'missing'}, code cells "
+                f"not run: {state['unrun'] or 'none'}; JupyterLab's log "
+                f"ends with:\n{server_log.read_text()[-1500:]}")
+
+    _wait(browser, RUN_WAIT, ran, 'the notebook did not run to its end',
+          explain=state)
+    print(state(browser))                     # shown if the test fails
+    assert not browser.execute_script(NOTEBOOK_STATE)['unrun']
     page = browser.find_element('tag name', 'body').text
     assert 'Error displaying widget' not in page
     assert 'Traceback' not in page
