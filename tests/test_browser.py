@@ -201,7 +201,7 @@ def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
         state = driver.execute_script(NOTEBOOK_STATE)
         return state['done'] and state['kernel'] == 'idle'
 
-    def state(driver):
+    def describe(driver):
         state = driver.execute_script(NOTEBOOK_STATE)
         return (f"kernel {state['kernel']}, the output 'last redraw:' "
                 f"{'shown' if state['done'] else 'missing'}, code cells "
@@ -209,8 +209,8 @@ def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
                 f"ends with:\n{server_log.read_text()[-1500:]}")
 
     _wait(browser, RUN_WAIT, ran, 'the notebook did not run to its end',
-          explain=state)
-    print(state(browser))                     # shown if the test fails
+          explain=describe)
+    print(describe(browser))                  # shown if the test fails
     assert not browser.execute_script(NOTEBOOK_STATE)['unrun']
     page = browser.find_element('tag name', 'body').text
     assert 'Error displaying widget' not in page
