@@ -16,7 +16,7 @@ timings, as a ratio to one compiled `systems.simulate` of the loop:
   re-validated), and the whole cached `compile_kernels` call;
 * the kernels' identity from nothing (what planning a new module adds:
   every code object hashed) and the toolbox's compiled sources
-  (`systems.compiled.kernels.toolbox_digest`, once a process);
+  (`systems.simulation.compiled.kernels.toolbox_digest`, once a process);
 * a sweep's keys: the loop's fingerprint and the measure's (`metrics`),
   once per sweep.
 
@@ -40,9 +40,9 @@ from bench_simulate import scenario  # noqa: E402
 
 import systems  # noqa: E402
 from blocks import bytecode, identity  # noqa: E402
-from systems import compiled  # noqa: E402
-from systems.compiled import kernels  # noqa: E402
-from systems.fingerprint import canonical, loop_fingerprint  # noqa: E402
+from systems.simulation import compiled  # noqa: E402
+from systems.simulation.compiled import kernels  # noqa: E402
+from systems.sweeps.fingerprint import canonical, loop_fingerprint  # noqa: E402
 
 
 def best(function, repeat, number):
@@ -73,7 +73,7 @@ start = time.perf_counter()
 import numba
 numba_import = time.perf_counter() - start
 import systems
-from systems import compiled
+from systems.simulation import compiled
 from bench_simulate import scenario
 loop = scenario()[0]
 start = time.perf_counter()

@@ -4,12 +4,12 @@ Run from the repository root::
 
     python benchmarks/bench_odeint_faults.py
 
-odeint has no step hook; the route locates a fault (the generated
-right-hand side freezes at it) and makes the run again up to there
-(`systems.routes.odeint`).  Beside each located run, the same run with
-the locator off (``_Runner.locate = False``: LSODA grinds on to the end of
-the span or its step cap), in this process; best of 3 after a first run
-that compiles.  Both give the same report (tests/test_odeint_route.py).
+odeint has no step hook; the route locates a fault (the generated right-hand
+side freezes at it) and makes the run again up to there
+(`systems.simulation.routes.odeint`).  Beside each located run, the same run
+with the locator off (``_Runner.locate = False``: LSODA grinds on to the end of
+the span or its step cap), in this process; best of 3 after a first run that
+compiles.  Both give the same report (tests/test_odeint_route.py).
 """
 
 import time
@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 import systems
-from systems.routes import odeint as odeint_route
+from systems.simulation.routes import odeint as odeint_route
 
 CASES = {
     'wrong sign of b0, 5 s': dict(params={'sign_b0': -1.0},
@@ -41,7 +41,8 @@ def _time(loop, timepts, options, repeat=3):
 
 
 def main():
-    warnings.simplefilter('ignore', systems.routes.SlowerRouteWarning)
+    warnings.simplefilter('ignore',
+                          systems.simulation.routes.SlowerRouteWarning)
     timepts = np.linspace(0, 5, 1001)
     print(f"{'case':34s} {'located [s]':>12s} {'unfrozen [s]':>13s} "
           f"{'ratio':>7s}")

@@ -191,7 +191,7 @@ def variant_sweeps(repeat, count, pool, fused):
               f"{metric_disagreement(results[name], apart[method]):11.1e}")
     print("  (metrics: largest relative difference from separate runs on "
           "the same path; with the pool, runs that would not fill two "
-          "tasks of systems.dispatch.LEAST_RUNS run in this process)")
+          "tasks of systems.sweeps.dispatch.LEAST_RUNS run in this process)")
     return {'64 variants / fused run': min(
         t for name, t in times.items() if name.startswith('compiled'))
         / fused}
@@ -222,7 +222,7 @@ start = time.perf_counter()
 import numba
 numba_import = time.perf_counter() - start
 import systems
-from systems import compiled
+from systems.simulation import compiled
 from bench_simulate import scenario
 loop, timepts, v, estimates = scenario()
 start = time.perf_counter()
@@ -281,7 +281,7 @@ def main():
         os, 'sched_getaffinity') else os.cpu_count()
     print(f"cores: {cores}; numpy {np.__version__}, scipy "
           f"{scipy.__version__}, python-control {ct.__version__}; "
-          f"simulations run on {systems.compiled.status()}")
+          f"simulations run on {systems.simulation.routes.status()}")
     loop, timepts, _, _ = scenario()
     print(f"scenario: adaptive loop, {len(loop.syslist)} blocks, "
           f"{loop.nstates} states; {timepts[-1]:g} s, {timepts.size} "

@@ -18,8 +18,9 @@ Run from the repository root::
    10 s scenario of `bench_simulate.py` (1 then 2.5 rad, 5 s each, the
    full adaptive loop) on the compiled path; goal 15 s.
 3. Speed of `systems.verify`: the four comparison loops x the 21
-   variants x the 5 requirements of `systems.verify.drive_requirements`
-   on the study's scenario (21 s); goal 5 s.
+   variants x the 5 requirements of
+   `systems.requirements.drive.drive_requirements` on the study's scenario (21
+   s); goal 5 s.
 
 Beside each time, the same runs' `systems.simulate` alone in this
 process (the baseline: the ratio is what the search or the report adds),
@@ -37,8 +38,9 @@ from fused import HOLD, SETPOINTS
 
 import systems
 from systems.requirements import peak, tracks
-from systems.studies import REPEATED_HOLD, REPEATED_MOVES, study_grid
-from systems.verify import drive_requirements, refine
+from systems.requirements.drive import drive_requirements
+from systems.requirements.verification import refine
+from systems.studies.variation import REPEATED_HOLD, REPEATED_MOVES, study_grid
 
 GOALS = {'search of 2,000 runs [s]': 15.0, 'verify 21 x 4 x 5 [s]': 5.0}
 

@@ -1,4 +1,4 @@
-"""Step counts behind the stall rule of `systems.guard`.
+"""Step counts behind the stall rule of `systems.simulation.guard`.
 
 Run from the repository root::
 
@@ -6,12 +6,12 @@ Run from the repository root::
     python benchmarks/step_counts.py --long      # + the 300 s runs (3 min)
     python benchmarks/step_counts.py wild quant  # some cases only
 
-Each case runs through `systems.simulate` (LSODA, rtol 1e-8, atol 1e-10
-unless said) with a guard that records ``(t, steps)`` after every solver
-step and whose budget never stops a run (the states' bounds still do).
-For each case it prints the steps taken, where the run ended, the
-largest average pace (steps per simulated second since the start) from
-the `systems.guard.STALL_EVIDENCE`-th step on, and what the default rule
+Each case runs through `systems.simulate` (LSODA, rtol 1e-8, atol 1e-10 unless
+said) with a guard that records ``(t, steps)`` after every solver step and
+whose budget never stops a run (the states' bounds still do). For each case it
+prints the steps taken, where the run ended, the largest average pace (steps
+per simulated second since the start) from the
+`systems.simulation.guard.STALL_EVIDENCE`-th step on, and what the default rule
 would have done: the step at which it stops the run, or that it lets it
 complete.  Counted steps only; the seconds of computing are printed for
 orientation (the machine is shared).
@@ -24,7 +24,7 @@ import numpy as np
 
 import blocks
 import systems
-from systems import guard, simulation
+from systems.simulation import arguments, guard
 
 #: Steps after which a recorded run is cut off (it is then stuck).
 CAP = 60_000
@@ -123,7 +123,7 @@ def verdict(record, t0, span, budget):
 def measure(name, what, loop, timepts, v, kwargs, cap):
     _Recorder.cap = cap
     start = time.perf_counter()
-    simulation.DivergenceGuard = _Recorder
+    arguments.DivergenceGuard = _Recorder
     try:
         systems.simulate(loop, timepts, v, **kwargs)
         outcome = 'completed'
@@ -131,7 +131,7 @@ def measure(name, what, loop, timepts, v, kwargs, cap):
         outcome = ('cut off' if str(error).startswith('cut off') else
                    f"diverged at t = {error.time:.3g} s")
     finally:
-        simulation.DivergenceGuard = guard.DivergenceGuard
+        arguments.DivergenceGuard = guard.DivergenceGuard
     elapsed = time.perf_counter() - start
     rec = _Recorder.last
     t0, span = timepts[0], timepts[-1] - timepts[0]

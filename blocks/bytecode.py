@@ -8,12 +8,13 @@ import hashlib
 import json
 import types
 
-__all__ = ['Code', 'code_of', 'constant']
+__all__ = ['Code', 'code_of', 'constant', 'text_digest']
 
 _CODES = {}
 
 
-def _sha(text):
+def text_digest(text):
+    """The SHA-256 hex digest of a text (its UTF-8 bytes)."""
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -71,7 +72,7 @@ class Code:
         self.names = frozenset(names)
         self.sorted_names = tuple(sorted(names))
         self.imports = tuple(sorted(imports))
-        self.digest = _sha(json.dumps(self.structure))
+        self.digest = text_digest(json.dumps(self.structure))
 
 
 def code_of(code):

@@ -44,6 +44,7 @@ import numpy as np
 
 from .bytecode import code_of as _code
 from .bytecode import constant as _constant
+from .bytecode import text_digest as _sha
 from .provenance import is_user_module, module_version
 
 __all__ = ['KernelIdentityError', 'Walk', 'function_identity',
@@ -57,10 +58,6 @@ class KernelIdentityError(TypeError):
     The message names the kernel function, the variable and the way out
     (make it a parameter of the block).
     """
-
-
-def _sha(text):
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 _SCALARS = (type(None), bool, int, float, complex, str, bytes)

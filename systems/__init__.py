@@ -1,74 +1,62 @@
-"""Closed loops, parameter sets, simulation and metrics for the arm."""
+"""The toolbox's face: closed loops, simulation, sweeps and requirements.
 
-from .comparisons import (
-    COMPARISON_NAMES,
-    comparison_loops,
-    feedforward_pid_loop,
-)
-from .dispatch import IncompleteSweepError, MeasureError
-from .disturbances import payload_change, simulate_with_change
-from .errors import (
-    AlgebraicLoopError,
-    DivergenceError,
-    FeedthroughError,
-    SignalError,
-    SimulationError,
-    UnknownNameError,
-)
-from .executors import RayExecutor
-from .fingerprint import FingerprintError
-from .initial import initial_state
-from .linear import linearize_loop, loop_gain, rest_point
-from .loops import MEASURED_SIGNALS, adaptive_loop, closed_loop, pid_loop
-from .metrics import metrics, move_metrics, split_moves
-from .parameters import (
-    NOMINAL_ESTIMATES,
-    NOMINAL_GAINS,
-    NOMINAL_PHYSICAL,
-    NOMINAL_PLANT,
-    pid_gains,
-    plant_parameters,
-)
-from .records import load_records, to_dataframe
-from .scenarios import PAPER_HOLD, PAPER_SETPOINTS, setpoint_steps
-from .simulation import (
-    DEFAULT_SOLVER,
-    DEFAULT_TOLERANCES,
-    simulate,
-    simulate_batch,
-    takes_estimates,
-    validate_params,
-)
-from .store import StoreError
-from .sweep import sweep
-from .validation import check_loop
-from .variations import (
-    FACTORS,
-    Variant,
-    physical_grid,
-    physical_variant,
-    random_variants,
-)
-from .verify import verify
-from .verify_report import VerifyReport
-from .worst_case import WorstCase, worst_case
+Every name here is the public name of what its room defines (see the
+README's table of rooms); no name here is also one of the package's
+modules, so that ``systems.verify`` is always the function and the rooms
+are read as ``systems.requirements``, ``systems.studies.paper``, ...
+(imported when first read, `systems.lazy`).
 
-__all__ = [
-    'UnknownNameError', 'SimulationError', 'DivergenceError',
-    'AlgebraicLoopError', 'FeedthroughError', 'SignalError',
-    'initial_state', 'check_loop',
-    'MEASURED_SIGNALS', 'adaptive_loop', 'closed_loop', 'pid_loop',
-    'feedforward_pid_loop', 'comparison_loops',
-    'COMPARISON_NAMES', 'loop_gain', 'linearize_loop', 'rest_point',
-    'NOMINAL_ESTIMATES', 'NOMINAL_GAINS', 'NOMINAL_PHYSICAL', 'NOMINAL_PLANT',
-    'pid_gains', 'plant_parameters', 'DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
-    'simulate', 'simulate_batch', 'validate_params', 'takes_estimates',
-    'metrics',
-    'move_metrics', 'split_moves', 'PAPER_HOLD', 'PAPER_SETPOINTS',
-    'setpoint_steps', 'sweep', 'load_records', 'to_dataframe',
-    'IncompleteSweepError', 'MeasureError', 'StoreError', 'FingerprintError',
-    'RayExecutor', 'FACTORS', 'Variant', 'physical_variant',
-    'physical_grid', 'random_variants', 'payload_change',
-    'simulate_with_change', 'verify', 'VerifyReport', 'worst_case',
-    'WorstCase',
-]
+The face is lazy (the Scientific Python ecosystem's SPEC 1): a name is
+imported from its room when it is first read, so that ``import systems``
+costs nothing and the ``interlaced`` command answers ``--help`` at once.
+`dir(systems)` lists every public name.
+
+Rooms, from the bottom: `errors`, `loops`, `simulation`, `analysis`,
+`requirements`, `sweeps`, `studies`, `figures`, `widgets`, `cli`.
+"""
+
+import importlib.metadata
+
+from systems import lazy
+
+try:
+    #: The installed toolbox's version (None where it is not installed).
+    __version__ = importlib.metadata.version('interlaced')
+except importlib.metadata.PackageNotFoundError:
+    __version__ = None
+
+#: Each public name of the face, by the module that defines it.
+_NAMES = {
+    'systems.analysis.linear': ('loop_gain', 'linearize_loop', 'rest_point'),
+    'systems.analysis.metrics': ('metrics', 'move_metrics', 'split_moves'),
+    'systems.errors': ('UnknownNameError', 'SimulationError',
+        'DivergenceError', 'AlgebraicLoopError', 'FeedthroughError',
+        'SignalError', 'IncompleteSweepError', 'MeasureError', 'StoreError',
+        'FingerprintError'),
+    'systems.loops.builders': ('MEASURED_SIGNALS', 'adaptive_loop',
+        'closed_loop', 'pid_loop'),
+    'systems.loops.checks': ('check_loop', 'validate_params'),
+    'systems.loops.comparisons': ('feedforward_pid_loop', 'comparison_loops',
+        'COMPARISON_NAMES'),
+    'systems.loops.initial': ('initial_state', 'takes_estimates'),
+    'systems.loops.parameters': ('NOMINAL_ESTIMATES', 'NOMINAL_GAINS',
+        'NOMINAL_PHYSICAL', 'NOMINAL_PLANT', 'pid_gains', 'plant_parameters'),
+    'systems.loops.scenarios': ('PAPER_HOLD', 'PAPER_SETPOINTS',
+        'setpoint_steps'),
+    'systems.loops.variations': ('FACTORS', 'Variant', 'physical_variant',
+        'physical_grid', 'random_variants'),
+    'systems.requirements.report': ('VerifyReport',),
+    'systems.requirements.verification': ('verify',),
+    'systems.requirements.worst_plant': ('worst_case', 'WorstCase'),
+    'systems.simulation.changes': ('payload_change', 'simulate_with_change'),
+    'systems.simulation.options': ('DEFAULT_SOLVER', 'DEFAULT_TOLERANCES',
+        'SimulationOptions'),
+    'systems.simulation.simulator': ('simulate', 'simulate_batch'),
+    'systems.sweeps.executors': ('RayExecutor',),
+    'systems.sweeps.records': ('load_records', 'to_dataframe'),
+    'systems.sweeps.sweep': ('sweep',),
+}
+
+__all__ = [name for names in _NAMES.values() for name in names]
+
+__getattr__, __dir__ = lazy.face(__name__, _NAMES)

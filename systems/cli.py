@@ -3,7 +3,7 @@
 ``interlaced [--out DIR] [--estimates {half,nominal}] [--setpoints V ...]
 [--hold S] [--format {png,pdf,svg}]`` simulates the paper-style scenario
 with the adaptive loop, the same loop with an ideal current and the PID
-baseline (`systems.paper.run_paper_scenario`), writes the eight figures
+baseline (`systems.studies.paper.run_paper_scenario`), writes the eight figures
 of `systems.figures` and the responses as CSV files, and prints a table
 of tracking metrics.
 
@@ -23,23 +23,17 @@ import os
 import pathlib
 import sys
 import tempfile
-from importlib.metadata import PackageNotFoundError, version
 
-import blocks
-
-from . import compiled
-from .errors import SimulationError
-from .loops import adaptive_loop, pid_loop
-from .metrics import identity_residual
-from .paper import (
+from systems.loops.scenarios import (
     ESTIMATE_CHOICES,
-    metrics_table,
-    run_paper_scenario,
-    units_path,
-    write_response_csv,
+    PAPER_HOLD,
+    PAPER_SETPOINTS,
 )
-from .scenarios import PAPER_HOLD, PAPER_SETPOINTS, setpoint_steps
-from .simulation import DEFAULT_TOLERANCES
+from systems.simulation.routes.availability import status
+
+# The engine (python-control, numba, matplotlib) is imported once the
+# arguments are read: --help, --version and a malformed option answer at
+# once (benchmarks/bench_startup.py).
 
 __all__ = ['main', 'FORMATS', 'csv_files', 'set_point_problem',
            'grid_problem', 'GRID_BYTES_PER_SIGNAL']
@@ -63,10 +57,8 @@ def csv_files(runs):
 
 
 def _version():
-    try:
-        return version('interlaced')
-    except PackageNotFoundError:
-        return 'unknown (not installed: pip install -e .)'
+    import systems
+    return systems.__version__ or 'unknown (not installed: pip install -e .)'
 
 
 def _positive_float(text):
@@ -88,6 +80,18 @@ def _finite_float(text):
     if value != value or abs(value) == float('inf'):
         raise argparse.ArgumentTypeError(f"must be finite, got {text}")
     return value
+
+
+class _Version(argparse.Action):
+    """``--version``: the version and the route, as installed (numba
+    found, SUNDIALS' libraries found: `status` without loading them)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{parser.prog} {_version()}; simulations run on "
+              f"{status(load=False)} (as installed; "
+              "systems.simulation.routes.status() checks SUNDIALS' build "
+              "too)")
+        parser.exit()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -118,6 +122,8 @@ def set_point_problem(setpoints, loop=None):
     str or None
         One line naming the option, the set-point and the bound.
     """
+    import blocks
+    from systems.loops.builders import adaptive_loop
     loop = adaptive_loop() if loop is None else loop
     bounds = [blocks.declaration(block).state_bounds['theta']
               for block in loop.syslist
@@ -165,6 +171,7 @@ def grid_problem(setpoints, hold, memory=None, loops=None):
         except (ValueError, OSError, AttributeError):
             return None
     if loops is None:
+        from systems.loops.builders import adaptive_loop, pid_loop
         loops = (adaptive_loop(), adaptive_loop(ideal_current=True),
                  pid_loop())
     samples = len(setpoints) * hold / _DT + 1
@@ -195,9 +202,10 @@ def _parser():
             "(one column per signal; units in a <name>.units.csv file "
             "beside each), and prints a table of tracking "
             "metrics for both loops."))
-    parser.add_argument('--version', action='version',
-                        version=f'%(prog)s {_version()}; simulations run '
-                        f'on {compiled.status()}')
+    parser.add_argument(
+        '--version', action=_Version, nargs=0,
+        help="show the version and the route simulations take here, "
+             "as installed, and exit")
     parser.add_argument(
         '--out', metavar='DIR', type=pathlib.Path,
         default=pathlib.Path('figures'),
@@ -251,7 +259,9 @@ def _unusable_folder(out):
 
 def _identity_line(runs):
     """How closely the runs meet the Lyapunov identity, in one line."""
-    V0 = float(runs.adaptive_ideal.outputs['V'][0])
+    from systems.analysis.metrics import identity_residual
+    from systems.loops.signals import signal
+    V0 = float(signal(runs.adaptive_ideal, 'V')[0])
     relative = V0 > 0
     ideal, real = (identity_residual(resp, relative)
                    for resp in (runs.adaptive_ideal, runs.adaptive))
@@ -294,6 +304,8 @@ def main(argv=None):
     """
     parser = _parser()
     args = parser.parse_args(argv)
+    from systems.errors import SimulationError
+    from systems.loops.scenarios import setpoint_steps
     problem = (set_point_problem(args.setpoints)
                or grid_problem(args.setpoints, args.hold))
     if problem is None:
@@ -310,7 +322,14 @@ def main(argv=None):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from .figures import paper_figures
+    from systems.figures import paper_figures
+    from systems.simulation.options import DEFAULT_TOLERANCES
+    from systems.studies.paper import (
+        metrics_table,
+        run_paper_scenario,
+        units_path,
+        write_response_csv,
+    )
 
     tolerances = ', '.join(f'{k} {v:g}' for k, v in DEFAULT_TOLERANCES.items())
     print(f"Simulating set-points "

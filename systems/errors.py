@@ -1,4 +1,10 @@
-"""Errors raised by the toolbox where python-control would stay silent.
+"""Every public error of the toolbox, in one place.
+
+Errors raised where python-control would stay silent (an unknown name, a
+run that diverges, an algebraic loop, a signal that nothing drives), the
+one error of a simulation route that does not apply to a loop
+(`RouteNotApplicableError`, with `KernelCompileError` where numba refuses
+a block's kernel), and the errors of sweeps and their stores.
 
 Every error keeps its attributes through pickling (a sweep's worker
 process hands its failures back to the caller): `_Attributes` rebuilds
@@ -8,8 +14,13 @@ constructor again.
 
 import difflib
 
+import blocks
+
 __all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError',
            'AlgebraicLoopError', 'FeedthroughError', 'SignalError',
+           'RouteNotApplicableError', 'KernelCompileError',
+           'KernelReturnCompileError', 'IncompleteSweepError',
+           'MeasureError', 'StoreError', 'FingerprintError',
            'closest_names']
 
 
@@ -167,3 +178,98 @@ class SignalError(_Attributes, ValueError):
         super().__init__(message)
         self.signal, self.block = signal, block
         self.measured = tuple(measured)
+
+
+class RouteNotApplicableError(Exception):
+    """A simulation route does not apply to a loop; `reason` says why.
+
+    Raised by a route's ``prepare`` (`systems.simulation.routes`): the
+    compiled path where a block has no kernel, the diagram a cycle or the
+    path is unavailable here; the numpy path where the loop is not an
+    interconnection of continuous-time blocks.  ``simulate(path='auto')``
+    then takes the next route; a route insisted on raises `ValueError`
+    naming the reason.
+
+    Attributes
+    ----------
+    reason : str
+    """
+
+    def __init__(self, reason):
+        super().__init__(reason)
+        self.reason = reason
+
+
+class KernelCompileError(RouteNotApplicableError, blocks.KernelError):
+    """numba refused a block's kernel (`systems.simulation.compiled.failures`).
+
+    Attributes
+    ----------
+    block, function : str
+        The block and its kernel function (None where numba refused the
+        loop and no kernel alone).
+    reason : str
+        numba's reason in a line (for display: its wording varies).
+    remedy : str
+        The way out.
+
+    With ``path='auto'`` the loop runs on the numpy path instead, with a
+    warning naming the block.
+    """
+
+    def __init__(self, block, function, reason, remedy):
+        blocks.KernelError.__init__(self, block, function, reason, remedy)
+
+
+class KernelReturnCompileError(KernelCompileError, blocks.KernelReturnError):
+    """A kernel returns a tuple of another length than its block has
+    outputs or states: on the compiled path numba refuses it, on the
+    others `blocks.KernelReturnError` is raised (this error is both)."""
+
+
+class IncompleteSweepError(RuntimeError):
+    """A sweep stopped before all its runs finished; none finished is lost.
+
+    The error that stopped it is its ``__cause__``.
+
+    Attributes
+    ----------
+    finished, total : int
+        Runs finished (stored, with a store) and runs of the sweep.
+    records : list of dict
+        The finished runs' records, in the sweep's order.
+    remote_traceback : str
+        Where a run raised (in a worker, say): the traceback there.
+    close_error : Exception or None
+        The store's failure to close after the sweep stopped (a full
+        disk, say), also in the error's notes; this error is raised all
+        the same.
+    """
+
+    remote_traceback = close_error = None
+
+    def __init__(self, message, finished, total, records):
+        super().__init__(message)
+        self.finished, self.total, self.records = finished, total, records
+
+
+class MeasureError(IncompleteSweepError):
+    """The measure raised, or gave a value a store cannot hold.
+
+    Nothing is stored for that run.  Attributes as `IncompleteSweepError`,
+    and ``measure`` (its qualified name), ``loop`` and ``index`` (the
+    run), ``value`` (what it returned; None if it raised: then its
+    traceback is ``remote_traceback``).
+    """
+
+
+class StoreError(ValueError):
+    """A file that cannot serve as a sweep's store; the message says why."""
+
+
+class FingerprintError(TypeError):
+    """A value that cannot be part of a record's key.
+
+    The message names where the value sits; a sweep of it runs without a
+    store (``store=None``).  See `systems.sweeps.fingerprint`.
+    """

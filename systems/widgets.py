@@ -29,12 +29,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from blocks import angle_sensor
-
-from .loops import adaptive_loop, pid_loop
-from .metrics import metrics
-from .parameters import NOMINAL_PHYSICAL, plant_parameters
-from .scenarios import setpoint_steps
-from .simulation import simulate
+from systems.analysis.metrics import metrics
+from systems.loops.builders import adaptive_loop, pid_loop
+from systems.loops.parameters import NOMINAL_PHYSICAL, plant_parameters
+from systems.loops.scenarios import setpoint_steps
+from systems.loops.signals import signal, signals_of
+from systems.simulation.simulator import simulate
 
 __all__ = ['Explorer', 'Slider', 'readout_format', 'interact',
            'reference_speed_explorer',
@@ -199,7 +199,7 @@ def reference_speed_explorer():
     def draw(w):
         resp = simulate(loop, timepts, v,
                         params={'lam1': w * w, 'lam2': 2 * w})
-        o = resp.outputs
+        _, o = signals_of(resp)
         yr.set_data(resp.time, o['yr'])
         theta.set_data(resp.time, o['theta'])
         i.set_data(resp.time, o['i'])
@@ -234,7 +234,7 @@ def payload_explorer():
         plant = plant_parameters(M0=factor * NOMINAL_PHYSICAL['M0'])
         for name, loop in loops.items():
             resp = simulate(loop, timepts, v, params=plant)
-            lines[name].set_data(resp.time, resp.outputs['theta'])
+            lines[name].set_data(resp.time, signal(resp, 'theta'))
         ax.set_title(f'small step, payload x{factor:g}')
 
     return _explorer(fig, Slider('payload x', 0.0, 3.0, 0.25, 1.0), draw)
@@ -263,7 +263,7 @@ def current_loop_explorer():
 
     def draw(kp):
         resp = simulate(loop, timepts, v, params={'kp': kp})
-        o = resp.outputs
+        _, o = signals_of(resp)
         V.set_data(resp.time, o['V'])
         e.set_data(resp.time, o['theta'] - o['yr'])
         _rescale(lyapunov, error)
@@ -305,7 +305,7 @@ def drive_limit_explorer():
         for name, loop in loops.items():
             resp = simulate(loop, timepts, v, params={**heavy,
                                                       'u_max': u_max})
-            o = resp.outputs
+            _, o = signals_of(resp)
             errors[name].set_data(resp.time, o['theta'] - o['yr'])
             voltages[name].set_data(resp.time, o['u'])
             iae[name] = metrics(resp)['iae']
@@ -357,7 +357,7 @@ def sensor_noise_explorer():
         for ax, (name, loop) in zip(axes, loops.items(), strict=True):
             resp = simulate(loop, timepts, 1.0,
                             params={'noise_std': noise_std})
-            command = resp.outputs['i_ref']
+            command = signal(resp, 'i_ref')
             commands[name].set_data(resp.time, command)
             settled = (resp.time >= start) & (resp.time <= end)
             spread[name] = np.std(command[settled])

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import systems
-from systems import DivergenceError, UnknownNameError, fast, simulate_batch
+from systems import DivergenceError, UnknownNameError, simulate_batch
+from systems.simulation import guard, numpy_path
 
 from .conftest import scaled_difference
 
@@ -146,7 +147,7 @@ def gamma(g, form):
 @pytest.fixture(scope='module')
 def monitored():
     loop = systems.adaptive_loop()
-    return fast.numpy_loop(loop), half_estimates(loop)
+    return numpy_path.numpy_loop(loop), half_estimates(loop)
 
 
 @pytest.mark.parametrize('form', ['scalar', 'matrix'])
@@ -174,7 +175,7 @@ def test_each_variant_of_a_batch_gets_its_own_gain(monitored, count, form):
 
 
 def test_batches_follow_a_fixed_rule_and_give_the_same_bits():
-    compiled = fast.numpy_loop(systems.pid_loop())
+    compiled = numpy_path.numpy_loop(systems.pid_loop())
     timepts = np.linspace(0, 0.5, 51)
     variants = [{'pid_kp': 5.0 + k} for k in range(5)]
     first = compiled.simulate_batch(timepts, 1.0, 0.0, variants,
@@ -189,7 +190,7 @@ def test_batches_follow_a_fixed_rule_and_give_the_same_bits():
     compiled.simulate_batch(timepts, 1.0, 0.0, variants, **TIGHT)
     assert [e['variants'] for e in compiled.batch_log] == [list(range(5))]
 
-# -- the fast path's batches (systems.fast.NumpyLoop.simulate_batch) ----
+# -- the numpy path's batches (numpy_path.NumpyLoop.simulate_batch) -------
 
 SHORT, SHORT_V = systems.setpoint_steps([1.0, 0.5], hold=0.5)
 LSODA = {'solve_ivp_method': 'LSODA',
@@ -205,7 +206,7 @@ def half_estimates(loop):
 @pytest.mark.filterwarnings('ignore:invalid value:RuntimeWarning')
 def test_a_batch_equals_separate_runs_and_isolates_a_failure():
     loop = systems.pid_loop()
-    compiled = fast.numpy_loop(loop)
+    compiled = numpy_path.numpy_loop(loop)
     variants = [systems.physical_variant(payload=2), {'kp': 30.0},
                 {'pid_tf': 0.0},            # 0/0 in the PID filter: fails
                 systems.physical_variant(friction=3, resistance=1.2)]
@@ -238,7 +239,7 @@ def test_a_batch_of_the_adaptive_loop_matches_python_control():
     variants = systems.random_variants(3, seed=2, payload=(0.5, 2.0),
                                        friction=(0.5, 2.0))
     x0 = half_estimates(loop)
-    compiled = fast.numpy_loop(loop)
+    compiled = numpy_path.numpy_loop(loop)
     batch = compiled.simulate_batch(SHORT, SHORT_V, x0, variants, **LSODA)
     reference = ct.input_output_response(
         loop, SHORT, SHORT_V, x0, t_eval=SHORT, params=dict(variants[1]),
@@ -257,7 +258,7 @@ def test_a_batch_of_the_adaptive_loop_matches_python_control():
     (0, ValueError), (-1, ValueError), (2.5, TypeError), (True, TypeError)])
 def test_a_batch_size_that_is_not_a_positive_integer_is_refused(batch_size,
                                                                 error):
-    compiled = fast.numpy_loop(systems.pid_loop())
+    compiled = numpy_path.numpy_loop(systems.pid_loop())
     with pytest.raises(error, match='batch_size'):
         compiled.simulate_batch(SHORT, SHORT_V, 0.0, [{}],
                                 batch_size=batch_size)
@@ -269,7 +270,7 @@ def _refuses_a_start_off_zero(t, X):
         return
     off = np.flatnonzero(X[:, THETA] != 0.0)
     if off.size and X.shape[0] > 1:
-        raise fast.VariantsFailedError(off, "starts off zero")
+        raise guard.VariantsFailedError(off, "starts off zero")
     if off.size:
         raise ArithmeticError("this variant starts off zero")
 
@@ -279,7 +280,7 @@ THETA = systems.pid_loop().state_labels.index('arm_theta')
 
 def test_a_batch_step_check_names_the_variants_at_fault():
     loop = systems.pid_loop()
-    compiled = fast.numpy_loop(loop)
+    compiled = numpy_path.numpy_loop(loop)
     # The variants differ in their initial angle only: 0, 0.1, 0.
     x0 = np.zeros((3, loop.nstates))
     x0[1, THETA] = 0.1

@@ -29,7 +29,8 @@ import pytest
 
 import blocks
 import systems
-from systems import compiled
+from systems.simulation import compiled
+from systems.simulation.routes import choose
 
 from .conftest import scaled_difference
 
@@ -42,7 +43,7 @@ TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 
 
 def _cache():
-    from systems.compiled import cache
+    from systems.simulation.compiled import cache
     return cache
 
 
@@ -84,18 +85,18 @@ def new_loop(tmp_path, monkeypatch):
 
 
 def module_path(loop, folder):
-    from systems.compiled import codegen
+    from systems.simulation.compiled import codegen
     return folder / f"{_cache().PREFIX}{codegen.plan(loop).digest}.py"
 
 
 def expected_text(loop):
-    from systems.compiled import codegen
+    from systems.simulation.compiled import codegen
     return codegen.source(codegen.plan(loop))
 
 
 def assert_right(loop):
     """The compiled run agrees with the numpy path's."""
-    assert systems.paths.choose(loop, warn=False).path == 'compiled'
+    assert choose(loop, warn=False).path == 'compiled'
     got = systems.simulate(loop, TIMEPTS, V, solve_ivp_kwargs=TOLERANCES)
     numpy = systems.simulate(loop, TIMEPTS, V, path='numpy',
                              solve_ivp_kwargs=TOLERANCES)
@@ -237,13 +238,13 @@ def test_two_threads_compiling_one_new_structure_both_succeed(
 
 _SCRIPT = """\
 import blocks, systems
-from systems import compiled
+from systems.simulation import compiled
 from {module} import p_output
 block = blocks.Block(blocks.Kernel(params=('K',), output=p_output),
                      inputs=['yr', 'theta'], outputs=['i_ref'],
                      params={{'K': 8.0}}, name='p_controller')
 loop = systems.closed_loop(block)
-assert systems.paths.choose(loop, warn=False).path == 'compiled'
+assert systems.simulation.routes.choose(loop, warn=False).path == 'compiled'
 timepts, v = systems.setpoint_steps([0.0, 0.4], hold=1.0)
 print(repr(systems.simulate(loop, timepts, v).states[:, -1].tolist()))
 print(compiled.compile_kernels(loop).module.rhs.cache_hits)  # from numba's

@@ -10,6 +10,7 @@ import io
 import os
 import shutil
 import subprocess
+import sys
 from importlib.metadata import entry_points, version
 
 import matplotlib.image
@@ -20,11 +21,12 @@ import blocks
 import systems
 import systems.cli
 from systems import NOMINAL_PLANT, metrics
+from systems.analysis.metrics import identity_residual, split_moves
 from systems.cli import csv_files, main
 from systems.figures import FIGURE_NAMES
-from systems.metrics import identity_residual, split_moves
-from systems.paper import (
-    CSV_COLUMNS,
+from systems.loops.signals import SIGNALS
+from systems.simulation.routes import choose
+from systems.studies.paper import (
     PaperRuns,
     initial_estimates,
     metrics_table,
@@ -32,7 +34,6 @@ from systems.paper import (
     units_path,
     write_response_csv,
 )
-from systems.paths import choose
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 SHORT = ['--setpoints', '0.5', '--hold', '0.25']
@@ -94,7 +95,7 @@ def test_cli_csv_holds_the_responses(cli_run):
             rows = list(csv.reader(file))
         header, data = rows[0], np.array(rows[1:], dtype=float)
         assert header == ['time', *resp.input_labels, *(
-            CSV_COLUMNS[label][0] for label in resp.output_labels)]
+            SIGNALS[label].column for label in resp.output_labels)]
         assert data.shape == (resp.time.size, len(header))
         np.testing.assert_array_equal(data[:, 0], resp.time)
         np.testing.assert_allclose(
@@ -245,7 +246,7 @@ def test_a_run_that_fails_ends_in_one_line_and_makes_no_folder(tmp_path):
 def test_memory_error_of_a_run_ends_in_one_line(tmp_path, monkeypatch):
     def exhausted(*args, **kwargs):
         raise MemoryError('Unable to allocate 1.00 TiB')
-    monkeypatch.setattr(systems.cli, 'run_paper_scenario', exhausted)
+    monkeypatch.setattr(systems.studies.paper, 'run_paper_scenario', exhausted)
     out = tmp_path / 'figures'
     code, _, err = run_main(['--out', str(out), *SHORT])
     assert code == 1
@@ -259,7 +260,7 @@ def no_simulation(monkeypatch):
     """Fail the test if the command gets as far as simulating."""
     def refuse(*args, **kwargs):
         raise AssertionError('simulated before checking --out')
-    monkeypatch.setattr(systems.cli, 'run_paper_scenario', refuse)
+    monkeypatch.setattr(systems.studies.paper, 'run_paper_scenario', refuse)
 
 
 def check_refused(argv):
@@ -444,3 +445,18 @@ def test_nominal_estimates_print_the_absolute_identity_residual(tmp_path):
     line, = (line for line in printed.splitlines()
              if line.startswith('Lyapunov identity'))
     assert 'V2(0) = 0' in line and 'inf' not in line and 'nan' not in line
+
+
+@pytest.mark.parametrize('argv', [['--help'], ['--version'],
+                                  ['--format', 'jpg'], ['--hold', 'x'],
+                                  ['--colour']])
+def test_the_command_reads_its_arguments_before_the_engine(argv):
+    """--help, --version and a malformed option load no python-control,
+    numba or matplotlib (their time: benchmarks/bench_startup.py)."""
+    script = ("import sys\nfrom systems.cli import main\ntry:\n"
+              f"    main({argv!r})\nexcept SystemExit:\n    pass\n"
+              "print(sorted(m for m in ('control', 'numba', 'matplotlib', "
+              "'scipy', 'sksundae') if m in sys.modules), file=sys.stderr)")
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True,
+                          text=True, check=True)
+    assert done.stderr.strip().splitlines()[-1] == '[]'

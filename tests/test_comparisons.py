@@ -16,7 +16,7 @@ HEAVY = systems.plant_parameters(M0=3 * systems.NOMINAL_PHYSICAL['M0'])
 
 def feedforward_block(**model):
     return blocks.feedforward_pid_controller(
-        **pid_gains(), **systems.comparisons.nominal_model(model))
+        **pid_gains(), **systems.loops.comparisons.nominal_model(model))
 
 
 def test_feedforward_is_the_nominal_models_current_along_the_reference():

@@ -14,7 +14,7 @@ import pytest
 
 import blocks
 import systems
-from systems import compiled
+from systems.simulation import compiled
 
 #: Compiling, the same whichever compiled route then runs (left out of
 #: the pass with SUNDIALS hidden).
@@ -109,7 +109,7 @@ def test_what_numba_refuses_is_named(case):
     block = _block(case)
     function, what = CASES[case]
     loop = systems.closed_loop(block)
-    with pytest.raises(compiled.KernelCompileError) as info:
+    with pytest.raises(systems.errors.KernelCompileError) as info:
         systems.simulate(loop, TIMEPTS, V, path='compiled')
     error = info.value
     assert (error.block, error.function) == (block.name, function.__name__)
@@ -127,7 +127,7 @@ def test_auto_runs_such_a_loop_on_the_numpy_path_with_a_warning(case):
     block = _block(case)
     loop = systems.closed_loop(block)
     with pytest.warns(UserWarning, match=f"'{block.name}'"):
-        assert systems.paths.choose(loop).path == 'numpy'
+        assert systems.simulation.routes.choose(loop).path == 'numpy'
     if case in REFUSED:         # refused there too, naming the block
         with pytest.warns(UserWarning, match=f"'{block.name}'"), \
                 pytest.raises(blocks.KernelError) as info:
@@ -173,7 +173,7 @@ def test_the_errors_come_back_whole_from_worker_processes():
     import pickle
     errors = [blocks.KernelReturnError.of('user_p', _too_many, 'outputs',
                                           2, 1),
-              compiled.KernelCompileError('user_p', '_unmarked', 'why',
+              systems.errors.KernelCompileError('user_p', '_unmarked', 'why',
                                           'the way out')]
     for error in errors:
         back = pickle.loads(pickle.dumps(error))

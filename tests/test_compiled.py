@@ -1,6 +1,6 @@
 """The compiled path gives python-control's answer, compiled once.
 
-Each loop whose blocks all have kernels is run by `systems.compiled`
+Each loop whose blocks all have kernels is run by `systems.simulation.compiled`
 (kernels and generated right-hand side in numba, CVODE's BDF) and by
 `control.input_output_response` (LSODA) at the same tolerances; the two
 must agree to 1e-6 (scaled), the solvers' own accuracy at rtol 1e-8.
@@ -13,7 +13,8 @@ import pytest
 
 import blocks
 import systems
-from systems import compiled
+from systems.simulation import compiled, routes
+from systems.simulation.routes import choose
 
 from .conftest import scaled_difference
 
@@ -24,8 +25,9 @@ pytestmark = pytest.mark.skipif(
 #: CVODE's own behaviour (one check per step; the default route); the
 #: odeint route is tested in tests/test_routes.py.
 needs_cvode = pytest.mark.skipif(
-    systems.routes.named('CVODE').missing() is not None,
-    reason=f"CVODE unavailable: {systems.routes.named('CVODE').missing()}")
+    systems.simulation.routes.named('CVODE').missing() is not None,
+    reason="CVODE unavailable: "
+           f"{systems.simulation.routes.named('CVODE').missing()}")
 
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.0)
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
@@ -39,7 +41,7 @@ def x0_of(loop):
 
 
 def run(loop, params=None, x0=None, bounds=None, timepts=TIMEPTS, v=V):
-    kernel_loop = compiled.compile_kernels(loop)
+    kernel_loop = routes.compiled_runner(loop)
     x0 = x0_of(loop) if x0 is None else x0
     bounds = np.full(loop.nstates, 1e9) if bounds is None else bounds
     return kernel_loop.run(timepts, np.reshape(v, (1, -1)), x0,
@@ -124,7 +126,8 @@ def test_a_kernel_defined_in_a_function_compiles_without_the_cache():
 def test_a_block_without_kernel_is_refused_by_name():
     sensor = blocks.angle_sensor(noise_std=1e-3)
     loop = systems.pid_loop(sensor=sensor)
-    with pytest.raises(compiled.NotCompiledError, match="'angle_sensor'"):
+    with pytest.raises(systems.errors.RouteNotApplicableError,
+                       match="'angle_sensor'"):
         compiled.compile_kernels(loop)
 
 
@@ -154,8 +157,9 @@ def test_the_wrong_sign_of_b0_diverges_within_the_bounds_check():
     # simulate's budget: on odeint's route (no step hook) LSODA grinds on
     # past the bound until an output interval takes the budget's steps
     # (60 s at this file's BUDGET of 1e7).
-    budget = systems.guard.default_step_budget(TIMEPTS[0], TIMEPTS[-1])
-    kernel_loop = compiled.compile_kernels(loop)
+    budget = systems.simulation.guard.default_step_budget(TIMEPTS[0],
+                                                          TIMEPTS[-1])
+    kernel_loop = routes.compiled_runner(loop)
     result = kernel_loop.run(TIMEPTS, np.reshape(V, (1, -1)), x0,
                              kernel_loop.packed(), bounds=bounds,
                              budget=budget, **TOLERANCES)
@@ -167,7 +171,7 @@ def test_the_wrong_sign_of_b0_diverges_within_the_bounds_check():
 @needs_cvode
 def test_a_step_budget_stops_the_run():
     loop = systems.pid_loop()
-    kernel_loop = compiled.compile_kernels(loop)
+    kernel_loop = routes.compiled_runner(loop)
     result = kernel_loop.run(TIMEPTS, V.reshape(1, -1), x0_of(loop),
                              kernel_loop.packed(), bounds=np.full(
                                  loop.nstates, 1e9),
@@ -180,7 +184,7 @@ def test_a_step_budget_stops_the_run():
 @needs_cvode
 def test_simulate_takes_the_compiled_path_by_default():
     loop = systems.adaptive_loop()
-    route = systems.paths.choose(loop)
+    route = choose(loop)
     assert (route.path, route.method) == ('compiled', 'CVODE')
     resp = systems.simulate(loop, TIMEPTS, V, estimates=HALF)
     reference = ct.input_output_response(
@@ -193,21 +197,21 @@ def test_simulate_takes_the_compiled_path_by_default():
 
 def test_a_solve_ivp_method_runs_the_numpy_path_with_it():
     loop = systems.pid_loop()
-    route = systems.paths.choose(loop, 'LSODA')
+    route = choose(loop, 'LSODA')
     assert (route.path, route.method) == ('numpy', 'LSODA')
-    assert systems.paths.choose(loop, path='numpy').method == 'LSODA'
-    assert systems.paths.choose(loop, path='python-control').path == \
+    assert choose(loop, path='numpy').method == 'LSODA'
+    assert choose(loop, path='python-control').path == \
         'python-control'
 
 
 @needs_cvode
 def test_a_loop_with_a_block_without_kernel_runs_on_the_numpy_path():
     loop = systems.pid_loop(sensor=blocks.angle_sensor(noise_std=1e-3))
-    assert systems.paths.choose(loop).path == 'numpy'
+    assert choose(loop).path == 'numpy'
     with pytest.raises(ValueError, match="'angle_sensor' has no kernel"):
-        systems.paths.choose(loop, path='compiled')
+        choose(loop, path='compiled')
     with pytest.raises(ValueError, match="'angle_sensor' has no kernel"):
-        systems.paths.choose(loop, 'CVODE')
+        choose(loop, 'CVODE')
 
 
 @pytest.mark.parametrize('method, path', [('CVODE', 'numpy'),
@@ -215,7 +219,7 @@ def test_a_loop_with_a_block_without_kernel_runs_on_the_numpy_path():
                                           ('LSODA', 'compiled')])
 def test_a_solver_off_its_path_is_refused(method, path):
     with pytest.raises(ValueError, match='CVODE'):
-        systems.paths.choose(systems.pid_loop(), method, path)
+        choose(systems.pid_loop(), method, path)
 
 
 def test_solve_ivp_options_cvode_lacks_are_refused_by_name():
@@ -233,7 +237,7 @@ def test_solve_ivp_options_cvode_lacks_are_refused_by_name():
 def test_max_step_bounds_cvode_steps():
     loop = systems.pid_loop()
     free = run(loop)
-    kernel_loop = compiled.compile_kernels(loop)
+    kernel_loop = routes.compiled_runner(loop)
     bounded = kernel_loop.run(TIMEPTS, V.reshape(1, -1), x0_of(loop),
                               kernel_loop.packed(), bounds=np.full(
                                   loop.nstates, 1e9), budget=BUDGET,
@@ -245,9 +249,9 @@ def test_max_step_bounds_cvode_steps():
 def test_the_environment_switches_the_compiled_path_off(monkeypatch):
     monkeypatch.setenv(compiled.ENVIRONMENT, '0')
     assert 'switched off' in compiled.unavailable()
-    assert systems.paths.choose(systems.adaptive_loop()).path == 'numpy'
+    assert choose(systems.adaptive_loop()).path == 'numpy'
     with pytest.raises(ValueError, match='switched off'):
-        systems.paths.choose(systems.adaptive_loop(), path='compiled')
+        choose(systems.adaptive_loop(), path='compiled')
 
 
 # -- compiled code cannot raise: what is not finite is refused, not used ------

@@ -1,7 +1,7 @@
 """The block diagram is the loop's own connection structure."""
 
 import systems
-from systems.diagram import plot_block_diagram, signal_edges
+from systems.figures.block_diagram import plot_block_diagram, signal_edges
 
 
 def test_edges_of_the_adaptive_loop():

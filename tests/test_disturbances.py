@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import systems
-import systems.disturbances as disturbances
+import systems.simulation.changes as disturbances
 from blocks.angle_sensor import angle_sensor
-from systems.disturbances import payload_change, simulate_with_change
+from systems.simulation.changes import payload_change, simulate_with_change
 
 #: Loosened tolerances for the closed-loop runs here (the errors asserted
 #: are 1e-3 rad and up, the solver's error about 1e-6 of that).

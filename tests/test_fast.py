@@ -1,8 +1,8 @@
 """The fast path gives python-control's answer, on every loop we build.
 
 No timings here (benchmarks/bench_simulate.py measures them): each test
-compares `systems.fast` with `control.input_output_response` on the same
-interconnect, solver and tolerances.
+compares `systems.simulation.numpy_path` with `control.input_output_response`
+on the same interconnect, solver and tolerances.
 """
 
 import gc
@@ -15,9 +15,13 @@ import pytest
 
 import blocks
 import systems
-from systems import fast
-from systems.errors import AlgebraicLoopError, SimulationError
-from systems.fast import NotCompilableError, numpy_loop
+from systems.errors import (
+    AlgebraicLoopError,
+    RouteNotApplicableError,
+    SimulationError,
+)
+from systems.simulation import diagram
+from systems.simulation.numpy_path import numpy_loop
 
 from .conftest import scaled_difference
 
@@ -202,8 +206,8 @@ def test_a_cycle_of_the_conservative_reading_is_swept_as_python_control():
     loop = _lag_and_gain(_reads_u_but_ignores_it)
     compiled = numpy_loop(loop)
     assert compiled.cycles == [['lag', 'gain']]
-    assert fast.feedthrough_cycles(loop) == [['lag', 'gain']]
-    assert compiled.diagram.stages[-1] == fast.Stage((0, 1), True)
+    assert diagram.feedthrough_cycles(loop) == [['lag', 'gain']]
+    assert compiled.diagram.stages[-1] == diagram.Stage((0, 1), True)
     timepts = np.linspace(0, 2, 41)
     reference = ct.input_output_response(loop, timepts, 0, [1.0],
                                          **OPTIONS)
@@ -220,7 +224,7 @@ def test_a_cycle_of_the_conservative_reading_is_swept_as_python_control():
     gain = loop.syslist[1]
     declared = ct.interconnect([lag, gain], inputs=[], outputs=['y'])
     assert numpy_loop(declared).order == ['lag', 'gain']
-    assert fast.feedthrough_cycles(declared) == []
+    assert diagram.feedthrough_cycles(declared) == []
 
 
 def test_a_cycle_of_blocks_but_not_of_signals_settles():
@@ -237,7 +241,7 @@ def test_a_cycle_of_blocks_but_not_of_signals_settles():
     loop = ct.interconnect([source, relay], inputs=[], outputs=['f'])
     compiled = numpy_loop(loop)
     assert compiled.cycles == [['source', 'relay']]
-    assert fast.feedthrough_cycles(loop) == []
+    assert diagram.feedthrough_cycles(loop) == []
     timepts = np.linspace(0, 2, 21)
     reference = ct.input_output_response(loop, timepts, 0, [0.3],
                                          **OPTIONS)
@@ -267,7 +271,7 @@ def test_a_true_algebraic_loop_names_its_blocks():
         numpy_loop(loop).simulate(timepts, 0, 0.0)
     assert info.value.blocks == ['plus', 'back']
     assert "'plus', 'back'" in str(info.value)
-    assert fast.feedthrough_cycles(loop) == [['plus', 'back']]
+    assert diagram.feedthrough_cycles(loop) == [['plus', 'back']]
 
 
 def test_a_solver_failure_is_a_simulation_error_with_its_message():
@@ -300,12 +304,13 @@ def test_the_analysis_is_kept_per_loop_and_lets_the_loop_go():
 
 
 def test_other_systems_are_refused():
-    with pytest.raises(NotCompilableError, match='not an InterconnectedSys'):
+    with pytest.raises(RouteNotApplicableError,
+                       match='not an InterconnectedSys'):
         numpy_loop(blocks.arm(1.0, 1.0, 1.0))
     discrete = ct.nlsys(lambda t, x, u, p: [0.5 * x[0] + u[0]], None,
                         inputs=['u'], outputs=['y'], states=1, dt=0.1,
                         name='d')
-    with pytest.raises(NotCompilableError, match='discrete'):
+    with pytest.raises(RouteNotApplicableError, match='discrete'):
         numpy_loop(ct.interconnect([discrete], inputs=['u'],
                                      outputs=['y']))
 

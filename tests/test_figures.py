@@ -12,11 +12,11 @@ import pytest
 from matplotlib.figure import Figure
 
 from systems import NOMINAL_GAINS, NOMINAL_PHYSICAL, NOMINAL_PLANT
+from systems.analysis.estimates import estimate_travel, estimates_caption
+from systems.analysis.metrics import lyapunov_rises
 from systems.figures import (
     DRIVE_LIMIT,
     FIGURE_NAMES,
-    estimate_travel,
-    estimates_caption,
     paper_figures,
     plot_comparison,
     plot_current,
@@ -27,8 +27,7 @@ from systems.figures import (
     plot_tracking_error,
     plot_voltage,
 )
-from systems.metrics import lyapunov_rises
-from systems.paper import DETAIL_STEP, run_paper_scenario
+from systems.studies.paper import DETAIL_STEP, run_paper_scenario
 
 
 @pytest.fixture(scope='module', autouse=True)

@@ -20,7 +20,7 @@ import pytest
 import blocks
 import systems
 from blocks import identity
-from systems import compiled
+from systems.simulation import compiled
 
 from .conftest import scaled_difference
 
@@ -192,7 +192,7 @@ def test_a_jitable_helpers_constant_changed_in_one_process_is_refused(
 @pytest.mark.parametrize('source', ['compiled/runtime.py', 'guard.py'])
 def test_the_toolbox_compiled_sources_are_in_the_modules_name(
         source, monkeypatch):
-    from systems.compiled import codegen, kernels
+    from systems.simulation.compiled import codegen, kernels
     loop = systems.closed_loop(make(2.0))
     before = codegen.plan(loop).digest
     read = kernels._source_bytes

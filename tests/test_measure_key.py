@@ -1,5 +1,5 @@
 """A record's key covers what its measure reads, so a resume never returns
-what an earlier measure computed (systems.sweep, systems.fingerprint).
+what an earlier measure computed (systems.sweep, systems.sweeps.fingerprint).
 
 Each case sweeps into a store, changes what the measure computes in a way
 a user does (a helper module edited, a setting changed, a notebook cell

@@ -6,7 +6,7 @@ import pytest
 
 import systems
 from systems import metrics
-from systems.metrics import identity_residual, lyapunov_rises
+from systems.analysis.metrics import identity_residual, lyapunov_rises
 
 
 def response(t, theta, yr, v, i=None, u=None):

@@ -28,7 +28,7 @@ NOTEBOOKS = sorted((Path(__file__).parents[1] / 'notebooks').glob('*.ipynb'))
 #: Module prefixes as the notebooks write them, and the module meant.
 PREFIXES = {'systems': 'systems', 'blocks': 'blocks',
             'figures': 'systems.figures', 'widgets': 'systems.widgets',
-            'paper': 'systems.paper'}
+            'paper': 'systems.studies.paper'}
 DOTTED = re.compile(r'(?<![\w.])(' + '|'.join(PREFIXES)
                     + r')((?:\.[A-Za-z_]\w*)+)')
 #: A backquoted identifier in markdown that reads like a function, block,
@@ -65,9 +65,10 @@ def resolve(prefix, attributes):
 def toolbox_names():
     """Names a notebook may backquote: the toolbox's and its loops'."""
     names = set()
-    for module in ('systems', 'blocks', 'systems.figures', 'systems.diagram',
-                   'systems.widgets', 'systems.paper', 'systems.linear',
-                   'systems.comparisons', 'systems.disturbances'):
+    for module in ('systems', 'blocks', 'systems.figures',
+                   'systems.figures.block_diagram', 'systems.widgets',
+                   'systems.studies.paper', 'systems.analysis.linear',
+                   'systems.loops.comparisons', 'systems.simulation.changes'):
         names |= set(dir(importlib.import_module(module)))
     sensor = blocks.angle_sensor(noise_std=1e-3, bandwidth=20.0,
                                  duration=1.0, seed=0)
@@ -143,7 +144,8 @@ def test_the_name_check_catches_a_missing_name(tmp_path):
     notebook = nbformat.v4.new_notebook(cells=[
         nbformat.v4.new_markdown_cell(
             'Draw `systems.pid_loop()` with `draw_loop` or '
-            '`systems.diagram.draw_loop`; it takes about 10 s.')])
+            '`systems.figures.block_diagram.draw_loop`; it takes about '
+            '10 s.')])
     path = tmp_path / 'bad.ipynb'
     nbformat.write(notebook, path)
     with pytest.raises(AssertionError, match='draw_loop'):

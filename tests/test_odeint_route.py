@@ -1,21 +1,20 @@
 """odeint's route locates a run that goes wrong, and reports it as the
 run unfrozen would.
 
-odeint has no step hook: its guard judges the states at the output
-points.  So that LSODA does not grind on for seconds after a fault, the
-generated right-hand side freezes once it is given a state past its
-bound, and the run is made again, unfrozen, up to there
-(`systems.routes.odeint`).  Each case here is run located and unfrozen
-(``_Runner.locate = False``): the two `Run`s must be equal, field for
-field, the states bit for bit.
+odeint has no step hook: its guard judges the states at the output points.  So
+that LSODA does not grind on for seconds after a fault, the generated
+right-hand side freezes once it is given a state past its bound, and the run is
+made again, unfrozen, up to there (`systems.simulation.routes.odeint`).  Each
+case here is run located and unfrozen (``_Runner.locate = False``): the two
+`Run`s must be equal, field for field, the states bit for bit.
 """
 
 import numpy as np
 import pytest
 
 import systems
-from systems import compiled
-from systems.routes import odeint as odeint_route
+from systems.simulation import compiled, routes
+from systems.simulation.routes import odeint as odeint_route
 
 pytestmark = pytest.mark.skipif(
     compiled.unavailable() is not None,
@@ -38,16 +37,16 @@ def _rate_peak():
 
 def _run(loop, timepts, v, *, params=None, estimates=None, bounds=None,
          budget=None):
-    kernel_loop = compiled.compile_kernels(loop)
+    kernel_loop = routes.compiled_runner(loop, 'odeint')
     x0 = systems.initial_state(loop, estimates)
     limits = np.full(loop.nstates, 1e9)
     for label, bound in (bounds or {}).items():
         limits[loop.state_labels.index(label)] = bound
-    budget = budget or systems.guard.default_step_budget(timepts[0],
+    budget = budget or systems.simulation.guard.default_step_budget(timepts[0],
                                                          timepts[-1])
     return kernel_loop.run(timepts, np.broadcast_to(v, timepts.shape)
                            .reshape(1, -1), x0, kernel_loop.packed(params),
-                           solver='odeint', bounds=limits, budget=budget,
+                           bounds=limits, budget=budget,
                            **TOLERANCES)
 
 

@@ -2,11 +2,11 @@
 
 The grid (21 variants of payload, friction and winding resistance), the
 scenario (two passes over the operating range, see
-`systems.studies.REPEATED_MOVES`) and the measurements are those of
-`systems.studies`; ``python -m systems.studies`` regenerates the table of
-the README.  The loops track the same reference trajectory; the adaptive
-loop starts from the nominal model's estimates, the PID keeps its nominal
-tuning.
+`systems.studies.variation.REPEATED_MOVES`) and the measurements are those of
+`systems.studies.variation`; ``python -m systems.studies.variation``
+regenerates the table of the README.  The loops track the same reference
+trajectory; the adaptive loop starts from the nominal model's estimates, the
+PID keeps its nominal tuning.
 
 The first part is a test suite on `systems.verify`: requirements with
 signed margins (`systems.requirements`), those each loop meets on every
@@ -22,7 +22,7 @@ import pytest
 
 import systems
 from systems.requirements import always, overshoot, peak, tracks, within
-from systems.studies import (
+from systems.studies.variation import (
     REPEATED_HOLD,
     REPEATED_MOVES,
     STUDY_NAME,

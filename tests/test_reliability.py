@@ -21,9 +21,10 @@ from systems import (
     AlgebraicLoopError,
     DivergenceError,
     SimulationError,
-    guard,
     simulate,
 )
+from systems.simulation import guard
+from systems.simulation.routes import choose
 
 TIMEPTS = np.linspace(0, 1, 201)
 EVIDENCE = guard.STALL_EVIDENCE
@@ -48,7 +49,8 @@ class _Counting(guard.DivergenceGuard):
 def counted(monkeypatch):
     """The guards of the runs in a test, each with its (t, steps) record."""
     _Counting.runs = []
-    monkeypatch.setattr(systems.simulation, 'DivergenceGuard', _Counting)
+    monkeypatch.setattr(systems.simulation.arguments, 'DivergenceGuard',
+                        _Counting)
     return _Counting.runs
 
 
@@ -87,7 +89,7 @@ def test_wrong_sign_of_b0_is_reported_as_divergence():
 #: compiled path"), with the steps LSODA took by then.
 def judges_each_step(loop):
     """Whether `simulate`'s default route for `loop` checks every step."""
-    return systems.paths.choose(loop, warn=False).method != 'odeint'
+    return choose(loop, warn=False).method != 'odeint'
 
 
 def test_estimates_far_off_are_stopped_early():

@@ -14,6 +14,7 @@ import pytest
 import systems
 from systems import requirements as req
 from systems.errors import UnknownNameError
+from systems.loops.signals import signals_of
 
 
 def response(t, v, **outputs):
@@ -97,6 +98,47 @@ def test_tracks_settles_and_overshoot_by_hand():
     assert req.overshoot(20).unit == '%'
 
 
+class Rests(req.MoveRequirement):
+    """A new requirement kind, as a user adds one: one class.  The arm's
+    speed within `limit` [rad/s] from `after` [s] after each move."""
+
+    unit = 'rad/s'
+    reads = frozenset({'omega'})
+
+    @property
+    def name(self):
+        return f'rests |omega| <= {self.limit:g} rad/s after {self.after:g} s'
+
+    def on_move(self, t, signals, k, move, span):
+        return self.gated(t, np.abs(signals['omega'][span]), k, move, span)
+
+
+def test_a_new_requirement_kind_is_one_class():
+    t, v, theta, yr = two_moves()
+    omega = np.gradient(theta, t)
+    resp = response(t, v, theta=theta, yr=yr, omega=omega)
+    rests = Rests(0.5, after=0.3)
+    # Moves start at samples 0 and 9 (0.9 s): gated from 0.3 s and 1.2 s.
+    gated = np.r_[omega[3:9], omega[12:]]
+    assert rests.margin(resp) == pytest.approx(0.5 - np.abs(gated).max())
+    assert rests.signals() == {'theta', 'v', 'omega'}
+    assert rests.unit == 'rad/s'
+    # It composes and is checked like the toolbox's own kinds.
+    assert req.both(rests, Rests(0.1)).margin(resp) == pytest.approx(
+        min(rests.margin(resp), Rests(0.1).margin(resp)))
+    loop = systems.pid_loop()
+    timepts, setpoint = systems.setpoint_steps([0.5, 0.0], hold=1.5)
+    report = systems.verify({'pid': loop}, [systems.physical_variant()],
+                            timepts, setpoint,
+                            {'rests': Rests(0.05, after=1.2)},
+                            resolution=None)
+    resp = systems.simulate(loop, timepts, setpoint)
+    assert report.margins[0, 0, 0] == pytest.approx(
+        Rests(0.05, after=1.2).margin(resp), rel=1e-12)
+    with pytest.raises(UnknownNameError, match='omega'):
+        Rests(0.05).margin(response(t, v, theta=theta, yr=yr))
+
+
 def test_a_window_that_checks_nothing_is_refused():
     t, v, theta, yr = two_moves()
     with pytest.raises(ValueError, match='checks nothing of move'):
@@ -145,7 +187,7 @@ def rtamt_robustness(formula, signals, n):
 
 
 def test_margins_agree_with_rtamt(paper_trace):
-    t, s = req.signals_of(paper_trace)
+    t, s = signals_of(paper_trace)
     dt, n = t[1] - t[0], t.size
     cases = [
         (req.peak('i', 10), 'always(abs(i) <= 10)'),

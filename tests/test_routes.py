@@ -1,9 +1,9 @@
 """The routes: one seam for solvers, each route python-control's answer.
 
-Every route of `systems.routes.REGISTRY` must give python-control's
+Every route of `systems.simulation.routes.REGISTRY` must give python-control's
 response to 1e-6 (scaled) on the adaptive loop; with SUNDIALS hidden
 (``INTERLACED_SUNDIALS=0``) the compiled LSODA route runs and says so,
-once; `systems.compiled.status` names the route and what faster ones
+once; `systems.simulation.routes.status` names the route and what faster ones
 lack; tolerances no solver can honour are refused by name on every route.
 """
 
@@ -15,8 +15,8 @@ import pytest
 
 import blocks
 import systems
-from systems import compiled, routes
-from systems.routes import base, cvode, solve_ivp
+from systems.simulation import compiled, routes
+from systems.simulation.routes import base, choose, cvode, registry, solve_ivp
 
 from .conftest import scaled_difference
 
@@ -53,7 +53,7 @@ def test_the_registry_has_the_four_routes_from_the_fastest():
     assert [(r.name, r.path) for r in routes.REGISTRY] == [
         ('CVODE', 'compiled'), ('odeint', 'compiled'),
         ('solve_ivp', 'numpy'), ('python-control', 'python-control')]
-    assert all(isinstance(r, routes.Solver) for r in routes.REGISTRY)
+    assert all(isinstance(r, routes.Route) for r in routes.REGISTRY)
     assert routes.claimed() == {'CVODE', 'odeint'}
     assert routes.named('odeint') is routes.REGISTRY[1]
     with pytest.raises(ValueError, match="no route is called 'LSODA'"):
@@ -65,8 +65,8 @@ def test_the_registry_has_the_four_routes_from_the_fastest():
 def test_each_route_gives_python_controls_response(name):
     loop = systems.adaptive_loop()
     asked, _ = ASKED[name]
-    assert systems.paths.choose(loop, asked.get('solve_ivp_method'),
-                                asked.get('path', 'auto')).solver is \
+    assert choose(loop, asked.get('solve_ivp_method'),
+                                asked.get('path', 'auto')).route is \
         routes.named(name)
     resp = systems.simulate(loop, TIMEPTS, V, estimates=HALF, **asked)
     reference = ct.input_output_response(
@@ -78,8 +78,8 @@ def test_each_route_gives_python_controls_response(name):
 
 
 def test_lsoda_stays_solve_ivps_lsoda():
-    route = systems.paths.choose(systems.pid_loop(), 'LSODA')
-    assert (route.path, route.method, route.solver.name) == (
+    route = choose(systems.pid_loop(), 'LSODA')
+    assert (route.path, route.method, route.route.name) == (
         'numpy', 'LSODA', 'solve_ivp')
 
 
@@ -94,13 +94,13 @@ def test_without_sundials_the_compiled_lsoda_route_runs_and_warns_once(
     message = str(caught[0].message)
     assert 'SUNDIALS' in message and cvode.ENVIRONMENT in message
     assert "odeint route" in message
-    route = systems.paths.choose(loop, warn=False)
+    route = choose(loop, warn=False)
     assert (route.path, route.method) == ('compiled', 'odeint')
     reference = systems.simulate(loop, TIMEPTS, V, estimates=HALF,
                                  path='numpy')
     assert scaled_difference(reference.y, first.y) <= 1e-6
     with pytest.raises(ValueError, match='SUNDIALS'):
-        systems.paths.choose(loop, 'CVODE')
+        choose(loop, 'CVODE')
 
 
 @needs_numba
@@ -109,13 +109,13 @@ def test_a_missing_numba_warns_naming_it(monkeypatch, fresh_warnings):
     monkeypatch.setattr(compiled, '_reason',
                         "ModuleNotFoundError: No module named 'numba'")
     with pytest.warns(routes.SlowerRouteWarning, match='pip install numba'):
-        route = systems.paths.choose(systems.adaptive_loop())
+        route = choose(systems.adaptive_loop())
     assert route.path == 'numpy'
     # A loop that allows no compiled route is not slowed by numba's lack.
     base._warned.clear()
     with warnings.catch_warnings():
         warnings.simplefilter('error', routes.SlowerRouteWarning)
-        systems.paths.choose(systems.pid_loop(
+        choose(systems.pid_loop(
             sensor=blocks.angle_sensor(noise_std=1e-3)))
 
 
@@ -124,29 +124,51 @@ def test_switching_the_compiled_path_off_is_not_warned(monkeypatch,
     monkeypatch.setenv(compiled.ENVIRONMENT, '0')
     with warnings.catch_warnings():
         warnings.simplefilter('error', routes.SlowerRouteWarning)
-        assert systems.paths.choose(systems.adaptive_loop()).path == 'numpy'
-    status = compiled.status()
+        assert choose(systems.adaptive_loop()).path == 'numpy'
+    status = routes.status()
     assert (status.route, status.path) == ('solve_ivp', 'numpy')
     assert all(gap.on_purpose for gap in status.missing.values())
 
 
 @needs_cvode
 def test_status_names_the_route_and_why(monkeypatch):
-    status = compiled.status()
+    status = routes.status()
     assert (status.route, status.path, status.missing) == (
         'CVODE', 'compiled', {})
     monkeypatch.setenv(cvode.ENVIRONMENT, 'off')
-    status = compiled.status()
+    status = routes.status()
     assert (status.route, status.path) == ('odeint', 'compiled')
     assert list(status.missing) == ['CVODE']
     assert 'SUNDIALS' in str(status) and 'odeint' in str(status)
+
+
+def _status_from_the_registry():
+    """The route a kernel loop takes, read from the registry's routes."""
+    lacking = {}
+    for route in registry.REGISTRY:
+        gap = route.missing()
+        if gap is None:
+            return route.name, route.path, lacking
+        lacking[route.name] = gap
+    raise AssertionError('no route runs')
+
+
+@pytest.mark.parametrize('switches', [{}, {cvode.ENVIRONMENT: '0'},
+                                      {compiled.ENVIRONMENT: '0'}])
+def test_status_is_what_the_registry_says(monkeypatch, switches):
+    for name, value in switches.items():
+        monkeypatch.setenv(name, value)
+    status = routes.status()
+    assert (status.route, status.path, status.missing) == \
+        _status_from_the_registry()
+    assert routes.status(load=False).route == status.route
 
 
 def test_the_version_says_which_route_runs(capsys):
     from systems import cli
     with pytest.raises(SystemExit):
         cli.main(['--version'])
-    assert f"{compiled.status()}" in capsys.readouterr().out.replace(
+    assert f"{routes.status()}" in capsys.readouterr().out.replace(
         '\n', ' ')
 
 
@@ -223,7 +245,7 @@ def test_odeint_fails_a_kernel_that_gives_no_number_by_name():
         systems.simulate(loop, timepts, v, solve_ivp_method='odeint')
 
 
-class _Radau(routes.Solver):
+class _Radau(routes.Route):
     """A fifth route, as a newcomer adds one: a subclass in a file of its
     own and a line in the registry (here: solve_ivp's Radau, asked for by
     name only)."""
@@ -231,7 +253,7 @@ class _Radau(routes.Solver):
     name = 'radau'
     path = 'numpy'
 
-    def asked_by(self, method):
+    def asked_by(self, method, claimed=()):
         return method == self.name
 
     def method_of(self, method):
@@ -249,15 +271,15 @@ class _Radau(routes.Solver):
 
 def test_a_fifth_route_is_one_class_and_one_registry_line(monkeypatch):
     fifth = _Radau()
-    monkeypatch.setattr(routes, 'REGISTRY', (*routes.REGISTRY[:2], fifth,
-                                             *routes.REGISTRY[2:]))
-    assert systems.paths.choose(systems.pid_loop()).solver is not fifth
+    monkeypatch.setattr(registry, 'REGISTRY', (*registry.REGISTRY[:2], fifth,
+                                               *registry.REGISTRY[2:]))
+    assert choose(systems.pid_loop()).route is not fifth
     loop = systems.pid_loop()
-    route = systems.paths.choose(loop, 'radau')
-    assert (route.solver, route.path, route.method) == (fifth, 'numpy',
+    route = choose(loop, 'radau')
+    assert (route.route, route.path, route.method) == (fifth, 'numpy',
                                                         'Radau')
     # 'radau' is claimed now: the other numpy route no longer takes it.
-    assert systems.paths.choose(loop, 'LSODA').solver is solve_ivp.SOLVE_IVP
+    assert choose(loop, 'LSODA').route is solve_ivp.SOLVE_IVP
     resp = systems.simulate(loop, TIMEPTS, V, solve_ivp_method='radau')
     reference = systems.simulate(loop, TIMEPTS, V, path='numpy')
     assert scaled_difference(reference.y, resp.y) <= 1e-6

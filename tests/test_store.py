@@ -25,7 +25,7 @@ from systems import (
     load_records,
     sweep,
 )
-from systems.fingerprint import loop_fingerprint
+from systems.sweeps.fingerprint import loop_fingerprint
 
 ROOT = Path(__file__).parents[1]
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
@@ -358,7 +358,7 @@ def test_a_run_claimed_by_a_silent_process_is_taken_over(tmp_path,
     with sqlite3.connect(path) as db:
         db.execute('DELETE FROM records WHERE key = ?', (key,))
     _claim_for(path, [key], 'elsewhere', time.time())
-    monkeypatch.setattr(systems.store, 'STALE_AFTER', 1.0)
+    monkeypatch.setattr(systems.sweeps.store, 'STALE_AFTER', 1.0)
     CALLS.clear()
     records = sweep(PID, KP[:2], TIMEPTS, V, progress=False, store=path,
                     measure=final_theta)
@@ -429,7 +429,7 @@ def test_a_full_disk_stops_the_sweep_without_half_a_record(tmp_path,
     path = tmp_path / 'study.db'
     sweep(PID, KP[:1], TIMEPTS, V, progress=False, store=path,
           measure=bulky)
-    connect = systems.store._connect
+    connect = systems.sweeps.store._connect
 
     def small_disk(file, readonly=False):
         db = connect(file, readonly)
@@ -437,7 +437,7 @@ def test_a_full_disk_stops_the_sweep_without_half_a_record(tmp_path,
         db.execute(f'PRAGMA max_page_count = {pages + 60}')
         return db
 
-    monkeypatch.setattr(systems.store, '_connect', small_disk)
+    monkeypatch.setattr(systems.sweeps.store, '_connect', small_disk)
     with pytest.raises(IncompleteSweepError, match='full') as info:
         sweep(PID, KP, TIMEPTS, V, progress=False, store=path,
               measure=bulky, batch_size=1)
@@ -510,7 +510,7 @@ def test_processes_creating_one_store_at_once_wait_for_each_other(tmp_path):
     deadlock rule, without the busy handler), which made one of two
     sweepers fail in CI; `store._wal` waits its turn.  (Measured: three
     connections in 100 trials, 8 failures with the plain pragma.)"""
-    from systems.store import _wal
+    from systems.sweeps.store import _wal
 
     def trial(path):
         barrier, errors = threading.Barrier(3), []

@@ -7,7 +7,7 @@ store never replaces the error that stopped a sweep.
 
 The tests run as root in CI, whom the system lets write anything: a
 file or folder without write permission bits counts as read-only all
-the same (`systems.storefile.writable`), and the tests that only
+the same (`systems.sweeps.storefile.writable`), and the tests that only
 ``os.access`` would tell are run with it patched.
 """
 
@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import systems
-import systems.store
+import systems.sweeps.store
 from systems import (
     IncompleteSweepError,
     MeasureError,
@@ -27,7 +27,7 @@ from systems import (
     load_records,
     sweep,
 )
-from systems.store import Store
+from systems.sweeps.store import Store
 
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=0.5)
 PID = {'pid': systems.pid_loop()}
@@ -254,7 +254,7 @@ def test_a_failure_to_close_after_a_finished_sweep_names_the_store(
     def failing(connection):
         raise sqlite3.OperationalError('disk I/O error')
 
-    monkeypatch.setattr(systems.store, '_settle', failing)
+    monkeypatch.setattr(systems.sweeps.store, '_settle', failing)
     path = tmp_path / 'study.db'
     with pytest.raises(StoreError, match='disk I/O error') as info:
         sweep(PID, KP[:2], TIMEPTS, V, progress=False, store=path,

@@ -11,8 +11,8 @@ from pathlib import PurePosixPath
 
 import pytest
 
-from systems.compiled import sundials
-from systems.compiled.sundials import (
+from systems.simulation.compiled import sundials
+from systems.simulation.compiled.sundials import (
     BuildTypesError,
     Libraries,
     LibraryError,
@@ -199,12 +199,12 @@ def test_load_names_a_function_the_library_lacks(fresh, monkeypatch):
 
 def test_a_refused_build_is_reported_and_the_next_route_taken(fresh,
                                                               monkeypatch):
-    from systems import compiled
-    from systems.routes import cvode
+    from systems.simulation import compiled, routes
+    from systems.simulation.routes import cvode
     monkeypatch.delenv(compiled.ENVIRONMENT, raising=False)
     monkeypatch.delenv(cvode.ENVIRONMENT, raising=False)
     monkeypatch.setattr(sundials, '_build_config', lambda: {
         **CONFIG, 'SUNDIALS_INT_TYPE': 'long int'})
-    status = compiled.status()
+    status = routes.status()
     assert status.route != 'CVODE'
     assert status.missing['CVODE'].reason.startswith('BuildTypesError')

@@ -23,7 +23,7 @@ from systems import (
     load_records,
     sweep,
 )
-from systems.records import RECORD_FIELDS
+from systems.sweeps.records import RECORD_FIELDS
 
 from .conftest import notebook_client
 
@@ -321,8 +321,8 @@ class _Counting(cf.ThreadPoolExecutor):
 def test_tasks_carry_several_runs_with_an_executor(monkeypatch):
     """About one task per worker, not one per run (the pool measured
     slower than serial with single-run tasks)."""
-    monkeypatch.setitem(systems.dispatch.LEAST_RUNS, 'compiled', 5)
-    monkeypatch.setitem(systems.dispatch.LEAST_RUNS, 'numpy', 5)
+    monkeypatch.setitem(systems.sweeps.dispatch.LEAST_RUNS, 'compiled', 5)
+    monkeypatch.setitem(systems.sweeps.dispatch.LEAST_RUNS, 'numpy', 5)
     with _Counting() as executor:
         records = sweep(PID, KP * 3, TIMEPTS, V, progress=False,
                         executor=executor)

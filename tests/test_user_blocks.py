@@ -2,10 +2,10 @@
 python-control's.
 
 Each case is simulated by `control.input_output_response` and by
-`systems.fast.numpy_loop(loop).simulate` with the same arguments, with
-LSODA and with RK45; the responses agree to 1e-6 (each signal scaled by
-max(1, its largest magnitude)).  No case falls back: the fast path reads
-only what python-control reads (the interconnect and the blocks'
+`systems.simulation.numpy_path.numpy_loop(loop).simulate` with the same
+arguments, with LSODA and with RK45; the responses agree to 1e-6 (each signal
+scaled by max(1, its largest magnitude)).  No case falls back: the fast path
+reads only what python-control reads (the interconnect and the blocks'
 python-control functions) and what blocks declare.
 """
 
@@ -20,8 +20,8 @@ import pytest
 
 import blocks
 import systems
-from systems import fast
 from systems.errors import FeedthroughError
+from systems.simulation import diagram, numpy_path, probe
 
 from .conftest import scaled_difference
 
@@ -346,7 +346,7 @@ def test_the_fast_path_gives_python_controls_answer(case, method):
                'params': params}
     reference = ct.input_output_response(loop, timepts, inputs, x0,
                                          **options)
-    resp = fast.numpy_loop(loop).simulate(timepts, inputs, x0, **options)
+    resp = numpy_path.numpy_loop(loop).simulate(timepts, inputs, x0, **options)
     assert resp.output_labels == reference.output_labels
     assert resp.state_labels == reference.state_labels
     assert resp.params == reference.params
@@ -357,17 +357,17 @@ def test_the_fast_path_gives_python_controls_answer(case, method):
 
 def test_the_steering_example_is_a_cycle_swept_on_the_fast_path():
     loop = steering_case().loop
-    compiled = fast.numpy_loop(loop)
+    compiled = numpy_path.numpy_loop(loop)
     # Its vehicle's output function returns the state; read
     # conservatively it has feedthrough, so controller and vehicle form a
     # cycle, which python-control's sweeps settle.
     assert compiled.cycles == [['controller', 'vehicle']]
-    assert fast.feedthrough_cycles(loop) == [['controller', 'vehicle']]
+    assert diagram.feedthrough_cycles(loop) == [['controller', 'vehicle']]
 
 
 def test_a_clamp_acts_on_each_calls_copy_not_on_the_solvers_state():
     loop, timepts, inputs, x0, _ = clamp_case()
-    resp = fast.numpy_loop(loop).simulate(
+    resp = numpy_path.numpy_loop(loop).simulate(
         timepts, inputs, x0, solve_ivp_method='RK45',
         solve_ivp_kwargs=TOLERANCES)
     # The integrator state itself runs past the clamp that its block
@@ -377,7 +377,7 @@ def test_a_clamp_acts_on_each_calls_copy_not_on_the_solvers_state():
 
 def test_params_follow_python_controls_flat_merge():
     loop = params_case().loop
-    compiled = fast.numpy_loop(loop)
+    compiled = numpy_path.numpy_loop(loop)
     law, the_plant = compiled.block_params({'kp': 2.0})
     # {**block.params, **loop.params, **simulation's}
     assert law == {'kp': 2.0, 'a': 0.5}
@@ -395,18 +395,18 @@ def test_a_wrong_declaration_of_no_feedthrough_is_found_by_the_probe():
                           states=['s'], name='liar', feedthrough=False)
     case = pid_case(sensor)
     with pytest.raises(FeedthroughError, match="'liar'") as info:
-        fast.numpy_loop(case.loop).simulate(case.timepts, case.inputs,
+        numpy_path.numpy_loop(case.loop).simulate(case.timepts, case.inputs,
                                               case.initial_state)
     assert info.value.block == 'liar'
     assert 'feedthrough=' in str(info.value)
     with pytest.raises(FeedthroughError):
-        fast.probe_feedthrough(case.loop, np.zeros(case.loop.nstates))
+        probe.probe_feedthrough(case.loop, np.zeros(case.loop.nstates))
     # Declared truthfully, the same block runs and is not probed.
     honest = blocks.Block(None, sensor.updfcn, _reads_u_anyway,
                           inputs=['theta'],
                           outputs=['theta_meas'], states=['s'], name='liar',
                           feedthrough=True)
-    fast.probe_feedthrough(pid_case(honest).loop,
+    probe.probe_feedthrough(pid_case(honest).loop,
                            np.zeros(case.loop.nstates))
 
 
@@ -422,5 +422,5 @@ def test_a_block_with_its_own_internals_is_refused_naming_it():
                            connections=[['odd.u', 'law.u'],
                                         ['law.y', 'odd.y']],
                            outputs=['y'])
-    with pytest.raises(fast.NotCompilableError, match="'odd'"):
-        fast.numpy_loop(loop)
+    with pytest.raises(systems.errors.RouteNotApplicableError, match="'odd'"):
+        numpy_path.numpy_loop(loop)

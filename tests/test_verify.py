@@ -9,7 +9,7 @@ import blocks
 import systems
 from systems.errors import UnknownNameError
 from systems.requirements import overshoot, peak, tracks
-from systems.verify import RESOLUTION, refine
+from systems.requirements.verification import RESOLUTION, refine
 
 T, V = systems.setpoint_steps([1.0, 0.0], 1.5)          # 5 ms samples
 GRID = systems.physical_grid(payload=[0, 1, 3], friction=[1, 5])
@@ -198,7 +198,7 @@ def test_my_controller_case_by_case(my_report, variant, requirement):
 
 @pytest.mark.many_runs      # 4 loops x 21 variants
 def test_python_m_systems_verify_prints_the_report(capsys):
-    from systems.verify import main
+    from systems.studies.drive_check import main
     report = main(['--resolution', '0'])           # on the 5 ms samples
     out = capsys.readouterr().out
     assert out.startswith('**') and '| PID | voltage <= 24 V |' in out

@@ -8,9 +8,9 @@ import pytest
 import systems
 from systems.errors import UnknownNameError
 from systems.requirements import peak
-from systems.studies import study_grid
-from systems.verify import refine
-from systems.worst_case import box_variant
+from systems.requirements.verification import refine
+from systems.requirements.worst_plant import box_variant
+from systems.studies.variation import study_grid
 
 #: The first pass of the study's scenario (0.5, 2.5, -1 rad, 3 s each),
 #: where the adaptive loop's largest current is asked for.

@@ -1,11 +1,10 @@
 """Refresh the file lists of scikit-sundae's wheels kept here.
 
-tests/test_sundials_finder.py runs `systems.compiled.sundials`'s finder
-on the files each wheel installs (its RECORD, what
-``importlib.metadata.files`` lists once it is installed), one list per
-platform scikit-sundae ships.  This script downloads the wheels (pip,
-binary only, no dependencies) into a temporary folder and rewrites the
-lists::
+tests/test_sundials_finder.py runs `systems.simulation.compiled.sundials`'s
+finder on the files each wheel installs (its RECORD, what
+``importlib.metadata.files`` lists once it is installed), one list per platform
+scikit-sundae ships.  This script downloads the wheels (pip, binary only, no
+dependencies) into a temporary folder and rewrites the lists::
 
     python tests/data/refresh_wheel_lists.py [VERSION]
 """

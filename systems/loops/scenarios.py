@@ -1,0 +1,57 @@
+"""Set-point sequences for the simulations."""
+
+__all__ = ['setpoint_steps', 'PAPER_SETPOINTS', 'PAPER_HOLD',
+           'ESTIMATE_CHOICES']
+
+#: Set-points of the paper-style scenario [rad]: moves of different size
+#: and sign, one past horizontal (pi/2), where gravity changes sign.
+PAPER_SETPOINTS = (1.0, 2.5, -1.0, 0.0)
+
+#: Time spent at each set-point [s].
+PAPER_HOLD = 4.0
+
+#: Where the paper's scenario starts the adaptive law's estimates: at half
+#: the true values ('half', the paper's) or at them ('nominal').
+ESTIMATE_CHOICES = ('half', 'nominal')
+
+
+def setpoint_steps(levels, hold, dt=0.005):
+    """Time grid and a piecewise-constant set-point for python-control.
+
+    python-control interpolates inputs linearly between time points, so
+    each step is placed between two time points `dt` apart (a ramp of one
+    sample, short against the 5 ms armature time constant); the grid is
+    uniform.
+
+    Parameters
+    ----------
+    levels : sequence of float
+        Set-points [rad], each held for `hold` seconds from t = 0 on.
+    hold : float
+        Duration of each set-point [s], a multiple of `dt`.
+    dt : float, optional
+        Grid spacing [s].
+
+    Returns
+    -------
+    timepts, v : ndarray
+        ``len(levels)*hold/dt + 1`` time points and the set-point on them.
+    """
+    # numpy and blocks (python-control) are loaded when a scenario is
+    # made, not when its constants are read (the command line's --help).
+    import numpy as np
+
+    from blocks.checks import check_positive
+    levels = np.asarray(levels, dtype=float)
+    if levels.ndim != 1 or levels.size == 0 or not np.all(
+            np.isfinite(levels)):
+        raise ValueError("levels must be a non-empty 1-D sequence of finite "
+                         "set-points")
+    hold, dt = check_positive('hold', hold), check_positive('dt', dt)
+    per_level = round(hold / dt)
+    if per_level < 1 or not np.isclose(per_level * dt, hold):
+        raise ValueError(f"hold ({hold}) must be a positive multiple of "
+                         f"dt ({dt})")
+    timepts = np.arange(levels.size * per_level + 1) * dt
+    index = np.minimum(np.arange(timepts.size) // per_level, levels.size - 1)
+    return timepts, levels[index]

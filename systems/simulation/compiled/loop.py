@@ -1,0 +1,174 @@
+"""A loop on the compiled path: its generated module and its runs.
+
+`kernel_loop(loop)` generates the loop's module (`codegen`), writes it
+to the cache folder under a name that hashes its text, every kernel's
+identity (`blocks.identity`) and the toolbox's compiled sources, imports
+it (numba compiles it on the first import and loads it from its cache
+afterwards, in any process) and keeps it per loop object
+and per structure: new parameter values, set-points, time grids or
+initial states never recompile.
+"""
+
+import weakref
+from typing import NamedTuple
+
+import control as ct
+import numpy as np
+
+import blocks
+from blocks import identity
+from systems.simulation.compiled import codegen, runtime
+from systems.simulation.compiled.cache import cache_folder, module_for
+
+__all__ = ['KernelLoop', 'kernel_loop', 'cache_folder', 'Run']
+
+_by_loop = weakref.WeakKeyDictionary()
+_by_digest = {}
+
+
+class Run(NamedTuple):
+    """What one compiled run gives back, by name.
+
+    Attributes
+    ----------
+    times : ndarray (m,)
+        The times reached (all of `t_eval` unless the run stopped).
+    states : ndarray (n, m)
+    outputs : ndarray (noutputs, m)
+    status : str
+        A key of `runtime.STATUS`, or ``'solver'`` for a solver failure.
+    flag : int
+        The solver's flag for a solver failure, else 0.
+    t : float
+        Time of a failure.
+    state : int
+        Index of the state at fault (bounds, not finite).
+    value : float
+        Its value there.
+    steps, rhs_calls, jacobians : int
+        The steps taken and the solver's counters.
+    not_finite : int
+        Right-hand sides (or Jacobians) that were not finite.
+    message : str
+        The solver's own words on a failure ('' where it has none).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    status: str
+    flag: int
+    t: float
+    state: int
+    value: float
+    steps: int
+    rhs_calls: int
+    jacobians: int
+    not_finite: int
+    message: str = ''
+
+
+_STATUS_NAMES = {value: key for key, value in runtime.STATUS.items()}
+
+
+class KernelLoop:
+    """A loop whose every block has a kernel, compiled with its diagram.
+
+    What its runs share, whatever the solver (a compiled route of
+    `systems.simulation.routes`): the packed parameters, the run's
+    buffer, the outputs rebuilt and the response.
+
+    Attributes
+    ----------
+    loop : InterconnectedSystem
+    module : module
+        The generated module (``evaluate``, ``rhs``, ``jacobian``,
+        ``outputs``, ``odeint_rhs``, ``odeint_jacobian``).
+    """
+
+    def __init__(self, loop, plan, module):
+        self.loop, self.plan, self.module = loop, plan, module
+
+    def packed(self, params=None):
+        """The packed parameter vector, python-control's merge applied.
+
+        Each block gets ``{**block.params, **loop.params, **params}`` (as
+        `control.input_output_response` gives it), packed by its kernel.
+        """
+        shared = {**self.loop.params, **(params or {})}
+        P = np.empty(self.plan.nparams)
+        for block, offset in zip(self.loop.syslist, self.plan.offsets,
+                                 strict=True):
+            own = blocks.declaration(block)
+            values = own.pack({**block.params, **shared})
+            P[offset:offset + len(values)] = values
+        return P
+
+    def buffer(self, timepts, inputs, P, t_eval=None, addresses=None):
+        """The time grid, the report times and the run's buffer.
+
+        `addresses` are the C functions CVODE's callbacks call (zeros for
+        a solver that calls the module's njit functions instead).
+        """
+        T = np.ascontiguousarray(timepts, dtype=float)
+        t_eval = T if t_eval is None else np.ascontiguousarray(
+            t_eval, dtype=float)
+        U = np.ascontiguousarray(inputs, dtype=float).reshape(
+            self.loop.ninputs, T.size)
+        addresses = addresses or {'N_VGetArrayPointer': 0,
+                                  'SUNDenseMatrix_Data': 0}
+        return T, t_eval, runtime.pack_buffer(addresses, P, T, U)
+
+    def result(self, times, X, buffer, info, message=''):
+        """The `Run` of states `X` (m, n) at `times`, info an `Info`."""
+        Y = np.empty((self.loop.noutputs, times.size))
+        self.module.outputs(times, X, buffer, Y)
+        return Run(times, X.T, Y, _STATUS_NAMES.get(info.status, 'solver'),
+                   info.status if info.status < 0 else 0, info.t,
+                   info.state, info.value, info.steps, info.rhs_calls,
+                   info.jacobians, int(buffer[runtime.NOT_FINITE]), message)
+
+    def response(self, run, inputs, params):
+        """The `TimeResponseData` of a run, as python-control labels it."""
+        loop = self.loop
+        U = np.asarray(inputs, dtype=float).reshape(loop.ninputs, -1)
+        return ct.TimeResponseData(
+            run.times, run.outputs, run.states, U[:, :run.times.size],
+            params=params, issiso=loop.issiso(),
+            output_labels=loop.output_labels, input_labels=loop.input_labels,
+            state_labels=loop.state_labels, sysname=loop.name,
+            title="Input/output response for " + loop.name,
+            transpose=False, return_x=False, squeeze=None,
+            success=run.status == 'done', message=run.status)
+
+
+def kernel_loop(loop):
+    """The loop's `KernelLoop`, compiled once per loop structure.
+
+    A loop compiled before is reused while its kernels' identity
+    (`blocks.identity`: the values of their closure cells and of the
+    globals they read included) is the one it was compiled with; after a
+    change (a module constant set anew, say) it is planned again and its
+    module found by its new name, never by its text.
+
+    Raises
+    ------
+    RouteNotApplicableError
+        Where a block has no kernel or the diagram has a cycle.
+    blocks.KernelIdentityError
+        Where a kernel reads a value that cannot be hashed faithfully.
+    """
+    found = _by_loop.get(loop)
+    if found is not None:
+        compiled, known = found
+        functions = [f for _, f in compiled.plan.kernels]
+        if identity.kernel_identity(functions) == known:
+            return compiled
+    plan = codegen.plan(loop)
+    module = _by_digest.get(plan.digest)
+    if module is None:
+        module = _by_digest[plan.digest] = module_for(plan)
+    compiled = KernelLoop(loop, plan, module)
+    _by_loop[loop] = compiled, identity.kernel_identity(
+        [f for _, f in plan.kernels])
+    return compiled
