@@ -25,6 +25,7 @@ from systems import (
     load_records,
     sweep,
 )
+from systems.simulation.routes import choose
 from systems.sweeps.fingerprint import loop_fingerprint
 
 ROOT = Path(__file__).parents[1]
@@ -172,6 +173,20 @@ CHANGES = {
 }
 
 
+def _same_route(change):
+    """Whether the change asks for the route the base call takes anyway
+    (path='numpy' where the compiled path is off): the same computation,
+    so the same key (a key that changes when nothing changed loses
+    work)."""
+    base, changed = CHANGES[change]
+    if set(changed) != {'path'}:
+        return False
+    loop = PID['pid']
+    auto, asked = (choose(loop, warn=False),
+                   choose(loop, path=changed['path'], warn=False))
+    return (auto.path, auto.method) == (asked.path, asked.method)
+
+
 @pytest.mark.parametrize('change', CHANGES)
 def test_a_resume_with_anything_different_recomputes(tmp_path, change):
     base, changed = CHANGES[change]
@@ -187,10 +202,11 @@ def test_a_resume_with_anything_different_recomputes(tmp_path, change):
     call(base, path)
     CALLS.clear()
     resumed = call(changed, path)
-    assert len(CALLS) == 2                 # both runs computed again
+    # Both runs computed again, unless the change asks for what ran.
+    assert len(CALLS) == (0 if _same_route(change) else 2)
     fresh = call(changed, None)
     assert [r['metrics'] for r in resumed] == [r['metrics'] for r in fresh]
-    assert _rows(path, 'records') == 4
+    assert _rows(path, 'records') == (2 if _same_route(change) else 4)
 
 
 def test_estimates_do_not_change_the_records_of_a_loop_without_a_law(
