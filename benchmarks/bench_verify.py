@@ -11,7 +11,7 @@ Run from the repository root::
    random sampling of the same box at the same budget, over ``--seeds``
    seeds: the adaptive loop's peak current on the first pass of the
    study's scenario (0.5, 2.5, -1 rad, 3 s each), payload x0-3,
-   friction x0.5-5, resistance x0.7-1.3, limit 15.8 A (which the grid
+   friction x0.5-5, resistance x0.7-1.3, limit 16.2 A (which the grid
    meets).  Printed: each seed's least margin found, how often each
    method found a failing plant, and the mean.
 2. Speed of a search: ``--evaluations`` runs (2,000 by default) of the
@@ -57,7 +57,7 @@ def search_against_sampling(seeds, budget):
     """Least margin found by each method, seed by seed."""
     loop = systems.adaptive_loop(monitor=False)
     timepts, v = systems.setpoint_steps(REPEATED_MOVES[:3], REPEATED_HOLD)
-    requirement = peak('i', 15.8)
+    requirement = peak('i', 16.2)
     grid = systems.verify({'adaptive': loop}, study_grid(), timepts, v,
                           [requirement])
     print(f"\n1. worst plant, budget {budget}: the grid's least margin "

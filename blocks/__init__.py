@@ -44,8 +44,10 @@ from .naming import (
     prefixed,
 )
 from .pid import pid_position_controller
-from .protocol import Block, Declaration, declaration
+from .discrete import Sampling, sampling
+from .protocol import Block, Declaration, SampledBlockError, declaration
 from .reference_model import reference_model
+from .sampled import Digital, is_sampled, sampled
 
 __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
            'kfilters', 'lyapunov_monitor', 'motor', 'pi_current_controller',
@@ -59,4 +61,5 @@ __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
            'KernelReturnError',
            'ParameterClashError', 'ParameterCaseWarning',
            'check_parameter_clashes', 'leaf_blocks',
-           'parameter_names', 'prefixed']
+           'parameter_names', 'prefixed', 'sampled', 'is_sampled', 'Sampling',
+           'sampling', 'SampledBlockError', 'Digital']

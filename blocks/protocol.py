@@ -27,10 +27,21 @@ import control as ct
 import numpy as np
 
 from .checks import check_any
+from .discrete import DiscreteKernelLaw, PlainLaw, Sampling, sampling
 from .identity import check_kernel as check_identity
 from .kernel import Kernel, entries, returned
 
-__all__ = ['Block', 'Declaration', 'declaration']
+__all__ = ['Block', 'Declaration', 'declaration', 'SampledBlockError']
+
+
+class SampledBlockError(RuntimeError):
+    """A sampled block's continuous-time derivative was asked for.
+
+    python-control integrates continuous time and cannot stop at a
+    block's samples: ``ct.input_output_response`` on a loop with a
+    sampled block would hold its states still, so the block refuses;
+    `systems.simulate` samples it.
+    """
 
 
 @dataclass(frozen=True)
@@ -69,6 +80,14 @@ class Declaration:
         a float or K times), so that a simulation may evaluate many time
         points or variants in one call.  A kernel always does; a plain
         python-control block is taken not to.
+    sampling : Sampling or None
+        For a sampled block (`blocks.sampled`): when it runs.  Its states
+        are then its law's, then its held outputs (``<output>_held``),
+        then, with a delay, the outputs waiting for the next sample
+        (``<output>_next``); between samples they stand still, and its
+        outputs are the held ones (no feedthrough).
+    law : blocks.discrete.Law or None
+        For a sampled block: its equations at a sample.
     """
 
     feedthrough: np.ndarray
@@ -81,6 +100,8 @@ class Declaration:
     kernel_params: tuple = ()
     causes: tuple = ()
     vectorized: bool = False
+    sampling: Sampling = None
+    law: object = None
 
     @property
     def has_feedthrough(self):
@@ -92,7 +113,13 @@ class Declaration:
         return self.rules.get(name, check_any)
 
     def pack(self, params):
-        """The kernel's scalar parameter arguments from a params dict."""
+        """The kernel's scalar parameter arguments from a params dict (a
+        sampled block's: its law's, `blocks.discrete.Law.packed`; none for a
+        block without either, whose equations are its matrices)."""
+        if self.law is not None:
+            return self.law.packed(params)
+        if self.kernel is None:             # a linear block: its matrices
+            return ()
         return self.kernel.pack([params[name] for name in self.kernel_params])
 
 
@@ -222,6 +249,20 @@ class Block(ct.NonlinearIOSystem):
         Without a kernel: whether `updfcn` and `outfcn` broadcast over a
         trailing axis of columns (see `Declaration.vectorized`); False
         unless given.  A kernel block always does.
+    period : float, optional
+        A sampled block: its equations run once a sample, every `period`
+        seconds (`blocks.discrete.Sampling`), its kernel's ``update`` (or
+        `updfcn`) giving the next state from the sampled inputs, its
+        outputs held until the next sample.  `blocks.sampled` makes one
+        of a continuous block.
+    phase : float, optional
+        With `period`: the first sample's offset, in ``[0, period)``.
+    delay : bool, optional
+        With `period`: apply the outputs computed at a sample at the
+        next one (a computation delay of one period).
+    law : blocks.discrete.Law, optional
+        With `period`: the equations at a sample, where they are not the
+        kernel or functions given (`blocks.sampled` gives them).
 
     Raises
     ------
@@ -234,7 +275,18 @@ class Block(ct.NonlinearIOSystem):
                  outputs, states=None, params=None, name=None,
                  feedthrough=None, rules=None, state_bounds=None, shared=(),
                  construction=None, kernel_params=None, causes=(),
-                 vectorized=False):
+                 vectorized=False, period=None, phase=0.0, delay=False,
+                 law=None):
+        if period is not None or law is not None:
+            self._init_sampled(
+                kernel, updfcn, outfcn, law, sampling(period, phase, delay,
+                                                      name),
+                inputs=inputs, outputs=outputs, states=states,
+                params=params, name=name, rules=rules,
+                state_bounds=state_bounds, shared=shared,
+                construction=construction, kernel_params=kernel_params,
+                causes=causes)
+            return
         params = dict(params or {})
         rules = dict(rules or {})
         for key in params:
@@ -294,6 +346,71 @@ class Block(ct.NonlinearIOSystem):
             construction=dict(construction or {}), kernel=kernel,
             kernel_params=names, causes=tuple(causes),
             vectorized=kernel is not None or bool(vectorized))
+
+    def _init_sampled(self, kernel, updfcn, outfcn, law, timing, *, inputs,
+                      outputs, states, params, name, rules, state_bounds,
+                      shared, construction, kernel_params, causes):
+        """A sampled block (see `Declaration.sampling`)."""
+        params = dict(params or {})
+        rules = dict(rules or {})
+        for key in params:
+            params[key] = rules.get(key, check_any)(key, params[key])
+        inputs, outputs = list(inputs), list(outputs)
+        states = list(states or [])
+        names = ()
+        if law is None and kernel is not None:
+            mapping = dict(kernel_params or {})
+            names = tuple(mapping.get(k, k) for k in kernel.params)
+            missing = [n for n in names if n not in params]
+            if missing:
+                raise ValueError(f"block '{name}': the kernel takes "
+                                 f"parameters {missing} that params lacks")
+            self._check_kernel(kernel, states, inputs, outputs, name)
+            check_identity(kernel, name)
+            law = DiscreteKernelLaw(kernel, names, len(states), len(outputs),
+                                    name)
+        elif law is None:
+            if updfcn is None and states:
+                raise TypeError(f"block '{name}': a sampled block with "
+                                "states needs the next state (a kernel's "
+                                "update, or updfcn)")
+            law = PlainLaw(updfcn, outfcn, len(states), len(outputs), name)
+        elif hasattr(law, 'names'):
+            names = law.names
+        held = [f'{y}_held' for y in outputs]
+        waiting = [f'{y}_next' for y in outputs] if timing.delay else []
+        start, stop = len(states), len(states) + len(outputs)
+
+        def refuse(t, x, u, params):
+            raise SampledBlockError(
+                f"block '{self.name}' is sampled every {timing.period:g} s: "
+                "python-control integrates continuous time and cannot stop "
+                "at its samples (ct.input_output_response would hold its "
+                "states still); simulate the loop with systems.simulate, "
+                "which samples it")
+
+        def hold(t, x, u, params):
+            return x[start:stop]
+
+        ct.NonlinearIOSystem.__init__(
+            self, refuse, hold, inputs=inputs, outputs=outputs,
+            states=[*states, *held, *waiting], params=params, name=name)
+        bounds = dict(state_bounds or {})
+        unknown = sorted(set(bounds) - set(states))
+        if unknown:
+            raise ValueError(f"block '{self.name}': bounds of states it does "
+                             f"not have: {unknown}")
+        shared = frozenset(shared)
+        unknown = sorted(shared - set(params))
+        if unknown:
+            raise ValueError(f"block '{self.name}': shares parameters it "
+                             f"does not have: {unknown}")
+        self.declaration = Declaration(
+            feedthrough=np.zeros((len(outputs), len(inputs)), dtype=bool),
+            declared=True, rules=rules, state_bounds=bounds, shared=shared,
+            construction=dict(construction or {}), kernel=None,
+            kernel_params=names, causes=tuple(causes), vectorized=True,
+            sampling=timing, law=law)
 
     @staticmethod
     def _check_kernel(kernel, states, inputs, outputs, name):

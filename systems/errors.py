@@ -94,7 +94,7 @@ class SimulationError(_Attributes, RuntimeError):
         The likely causes in the loop that was simulated (read from its
         blocks' declarations), appended to the message.  `systems.simulate`
         sets them on every error it raises, also on one raised by the
-        fast path.
+        numpy path.
     """
 
     def __init__(self, message, *, causes=()):

@@ -340,13 +340,27 @@ def test_split_moves_cuts_at_each_step(short):
     first, second = pieces
     assert first.time[0] == resp.time[0]
     assert second.time[-1] == resp.time[-1]
-    # The second piece starts on the last sample of the first set-point.
-    assert first.time[-1] == second.time[0]
-    assert second.inputs['v'][0] == 1.0
-    assert np.all(second.inputs['v'][1:] == -0.5)
+    # The set-point is given as steps: the second piece starts at the
+    # step's instant, the first ends on the sample before it.
+    dt = resp.time[1] - resp.time[0]
+    assert second.time[0] == pytest.approx(first.time[-1] + dt)
+    assert np.all(first.inputs['v'] == 1.0)
+    assert np.all(second.inputs['v'] == -0.5)
     np.testing.assert_array_equal(
         second.outputs['theta'],
         resp.outputs['theta'][-second.time.size:])
+
+
+def test_split_moves_cuts_a_ramp_on_its_first_sample():
+    """Given as samples, a step is a ramp between two of them: the second
+    piece starts on the ramp's first sample, the last of the first
+    set-point (the piece's last move is then the ramp)."""
+    t, v = systems.setpoint_steps([1.0, -0.5], 0.5)
+    resp = systems.simulate(systems.pid_loop(), t, np.asarray(v))
+    first, second = split_moves(resp)
+    assert first.time[-1] == second.time[0]
+    assert second.inputs['v'][0] == 1.0
+    assert np.all(second.inputs['v'][1:] == -0.5)
 
 
 def test_metrics_table_reports_systems_metrics(short):

@@ -29,7 +29,10 @@ needs_cvode = pytest.mark.skipif(
     reason="CVODE unavailable: "
            f"{systems.simulation.routes.named('CVODE').missing()}")
 
+# Samples, not steps: these tests compare with python-control's own
+# response, which interpolates its inputs linearly.
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.0)
+V = np.asarray(V)
 TOLERANCES = {'rtol': 1e-8, 'atol': 1e-10}
 BUDGET = 1e7
 HALF = {key: systems.NOMINAL_PLANT[key] / 2 for key in ('a1', 'a2', 'b0')}

@@ -166,11 +166,11 @@ def test_step_detail_resolves_the_voltage_decay(runs):
     # which lasts a millisecond or two, is drawn by samples.
     after = (t > step) & (t <= step + 2e-3)
     assert np.count_nonzero(after) >= 10
-    # The set-point's step is a ramp between two samples of the record.
+    # The set-point steps at the step's instant (given as steps): the
+    # old level before it, the new one from it on.
     v = np.asarray(fine.inputs['v'])
-    ramp = t[(v < v[0]) & (v > v[-1])]
-    dt = runs.adaptive.time[1] - runs.adaptive.time[0]
-    assert ramp.min() > step - dt - 1e-12 and ramp.max() < step
+    assert np.all(v[t < step - 1e-12] == v[0])
+    assert np.all(v[t >= step - 1e-12] == v[-1]) and v[0] != v[-1]
     # The same run: at the record's samples the fine run agrees with it.
     coarse = runs.adaptive
     k = np.flatnonzero((coarse.time >= t[0] - 1e-12)

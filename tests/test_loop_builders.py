@@ -16,7 +16,10 @@ import blocks
 import systems
 from systems import MEASURED_SIGNALS, SignalError
 
+# Samples, not steps: these tests compare with python-control's own
+# response, which interpolates its inputs linearly.
 TIMEPTS, V = systems.setpoint_steps([1.0, 0.5], hold=1.5)
+V = np.asarray(V)
 S = ct.tf('s')
 PD = 10 + 1.5 * S / (0.002 * S + 1)      # a filtered PD current command
 

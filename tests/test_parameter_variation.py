@@ -139,12 +139,15 @@ def payload(label):
 def test_known_limit_a_10_amp_24_volt_drive(report):
     """Documented, not hidden: the drive the adaptive loop asks for.
 
-    With three times the payload the adaptive loop asks for 15.7 A on the
-    0.5 ms grid (14.8 A on the study's 5 ms samples: the peak falls
-    between them) and over 100 V; a 24 V drive would saturate (see the
-    robustness notebook).  On the nominal plant it asks for 0.7 V more
-    than 24 V, at the start of the first move (estimates off the plant's);
-    the lighter arms stay within it.
+    The set-point is given as steps: at each step the reference model's
+    acceleration ``yr''`` jumps with ``v``, the law's current command
+    with it, and the PI current loop passes that jump to the voltage
+    through its proportional gain.  Measured on the 0.5 ms grid: with
+    three times the payload the adaptive loop asks for 16 A and about
+    400 V; on the nominal plant for about 83 V, 59 V more than a 24 V
+    drive gives; half the payload already asks for more than 24 V; only
+    the arm without payload stays within it (see the robustness and the
+    digital notebooks).
     """
     for label in LABELS:
         current = report.check('adaptive', label, 'a 10 A drive')
@@ -152,10 +155,9 @@ def test_known_limit_a_10_amp_24_volt_drive(report):
         print(current, '|', voltage)
         assert current.passed == (payload(label) < 3), current
         if payload(label) >= 2:
-            assert voltage.margin < -50, voltage
-        if payload(label) <= 0.5:
-            assert voltage.passed, voltage
-    assert not report.check('adaptive', 'nominal', 'a 24 V drive').passed
+            assert voltage.margin < -200, voltage
+        assert voltage.passed == (payload(label) == 0), voltage
+    assert report.check('adaptive', 'nominal', 'a 24 V drive').margin < -50
 
 
 def test_known_weakness_light_arm_with_a_finite_current_loop():

@@ -36,6 +36,12 @@ def spiking_loop():
 def test_refine_keeps_the_points_and_the_input():
     fine, v = refine(T, V, 0.4e-3)
     assert set(T) <= set(fine) and np.max(np.diff(fine)) <= 0.4e-3 + 1e-15
+    # Steps stay steps (the same jumps), read on the fine grid ...
+    assert np.array_equal(v.times, V.times) and np.array_equal(
+        v.levels, V.levels)
+    assert np.array_equal(np.asarray(v), V.at(fine))
+    # ... samples are interpolated, as simulate interpolates them.
+    fine, v = refine(T, np.asarray(V), 0.4e-3)
     assert np.allclose(v, np.interp(fine, T, V), rtol=0, atol=0)
     assert refine(T, V, None)[0] is not None
     assert np.array_equal(refine(T, V, None)[0], T)

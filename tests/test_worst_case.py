@@ -16,7 +16,7 @@ from systems.studies.variation import study_grid
 #: where the adaptive loop's largest current is asked for.
 T, V = systems.setpoint_steps([0.5, 2.5, -1.0], 3.0)
 BOX = {'payload': (0, 3), 'friction': (0.5, 5), 'resistance': (0.7, 1.3)}
-LIMIT = peak('i', 15.8)
+LIMIT = peak('i', 16.2)
 #: The search of the 100 evaluations and the tests that read it.
 many_runs = pytest.mark.many_runs
 

@@ -6,7 +6,12 @@ import control as ct
 import numpy as np
 from scipy.integrate import trapezoid
 
-from systems.loops.signals import signal, signals_of
+from systems.loops.signals import (
+    STEPS_ATTRIBUTE,
+    moves,
+    signal,
+    signals_of,
+)
 
 __all__ = ['metrics', 'split_moves', 'move_metrics', 'lyapunov_rises',
            'identity_residual', 'Rise', 'SETTLING_BAND', 'RISE_FLOOR']
@@ -15,17 +20,12 @@ __all__ = ['metrics', 'split_moves', 'move_metrics', 'lyapunov_rises',
 SETTLING_BAND = 0.02
 
 
-def _last_move(t, v, theta):
-    """Start time, start value and size of the last set-point move."""
-    changes = np.flatnonzero(np.diff(v) != 0)
-    if changes.size == 0:
-        return t[0], theta[0], v[-1] - theta[0]
-    # A step between two samples is a ramp between them (python-control
-    # interpolates inputs linearly): the move starts at the earlier one.
-    # Consecutive changing samples (a ramp) belong to the same move.
-    breaks = np.flatnonzero(np.diff(changes) != 1)
-    first = changes[breaks[-1] + 1] if breaks.size else changes[0]
-    return t[first], v[first], v[-1] - v[first]
+def _last_move(t, signals):
+    """Start time, start value and size of the last set-point move
+    (`systems.loops.signals.moves`)."""
+    v = signals['v']
+    last = moves(t, v, signals['theta'], signals.jumps.get('v'))[-1]
+    return t[last.first], last.origin, v[-1] - last.origin
 
 
 def _settling_and_overshoot(t, theta, start, origin, size):
@@ -82,9 +82,8 @@ def metrics(resp):
     """
     t, outputs = signals_of(resp)
     theta, error = outputs['theta'], outputs['theta'] - outputs['yr']
-    v = outputs['v']
 
-    start, origin, size = _last_move(t, v, theta)
+    start, origin, size = _last_move(t, outputs)
     if size == 0:
         settling, overshoot = 0.0, 0.0
     else:
@@ -111,9 +110,11 @@ def metrics(resp):
 def split_moves(resp):
     """The response cut into one piece per set-point move.
 
-    Each piece starts at the last sample before a step of ``v`` (so that
-    `systems.metrics` sees the step as that piece's last move) and ends at
-    the last sample before the next step; the first starts at t = 0.
+    Each piece starts where a move starts (`systems.loops.signals.moves`:
+    at a step's instant for a set-point given as steps, else at the last
+    sample before ``v`` changes, so that `systems.metrics` sees the move
+    as that piece's last) and ends before the next move starts; the
+    first starts at the record's start.
 
     Parameters
     ----------
@@ -126,14 +127,23 @@ def split_moves(resp):
         The pieces, with the outputs and input ``v`` of `resp`.
     """
     t, signals = signals_of(resp)
-    v = signals['v']
-    steps = np.flatnonzero(np.diff(v) != 0)
-    edges = [0, *steps, t.size - 1]
+    v, jumps = signals['v'], signals.jumps.get('v')
+    found = moves(t, v, signals['theta'], jumps)
+    # A piece ends where the next move starts: at the sample before the
+    # next ramp (a ramp's first sample, still at the old level), or before
+    # the next jump's instant.
+    ends = [m.stop - (jumps is not None) for m in found[:-1]] + [t.size - 1]
     outputs = np.vstack([signals[label] for label in resp.output_labels])
-    return [ct.TimeResponseData(
-        t[a:b + 1], outputs[:, a:b + 1], inputs=v[np.newaxis, a:b + 1],
-        output_labels=resp.output_labels, input_labels=['v'])
-        for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    steps = getattr(resp, STEPS_ATTRIBUTE, None)
+    pieces = []
+    for a, b in zip([m.first for m in found], ends, strict=True):
+        piece = ct.TimeResponseData(
+            t[a:b + 1], outputs[:, a:b + 1], inputs=v[np.newaxis, a:b + 1],
+            output_labels=resp.output_labels, input_labels=['v'])
+        if steps is not None:
+            setattr(piece, STEPS_ATTRIBUTE, steps)
+        pieces.append(piece)
+    return pieces
 
 
 def move_metrics(resp):

@@ -7,6 +7,7 @@ from systems.figures.style import figure as _figure
 from systems.figures.style import finish as _finish
 from systems.figures.style import legend_above as _legend_above
 from systems.figures.style import signal as _signal
+from systems.loops.signals import STEPS_ATTRIBUTE
 
 __all__ = ['plot_voltage', 'DRIVE_LIMIT']
 
@@ -29,9 +30,10 @@ def plot_voltage(resp, detail=None, *, drive_limit=None,
     millisecond or two, which samples 5 ms apart cannot show. The upper panel
     draws the whole record and marks these spikes; the two lower panels draw
     `detail`, the step simulated again on a fine grid
-    (`systems.studies.paper.resolve_step`): the voltage with the set-point,
-    whose step is a ramp between two samples (python-control interpolates
-    inputs), and the current error, whose decay sets the voltage's.
+    (`systems.studies.paper.resolve_step`): the voltage with the set-point
+    (a step at its instant where it was given as steps; given as samples,
+    a ramp between two of them, as python-control interpolates inputs),
+    and the current error, whose decay sets the voltage's.
 
     Parameters
     ----------
@@ -122,9 +124,11 @@ def _step_panels(close, lag, resp, detail):
     close.set_ylabel('voltage $u$ [V]')
     close.set_xlabel('')                  # the panel below has the label
     ramp = close.twinx()
+    stepped = getattr(fine, STEPS_ATTRIBUTE, None) is not None
     ramp.plot(ms, np.broadcast_to(fine.inputs['v'], t.shape),
-              label='set-point $v$ (right axis): its step is a ramp '
-              'between two samples', **_SETPOINT_STYLE)
+              label='set-point $v$ (right axis)' + (
+                  ', a step' if stepped else ': its step is a ramp '
+                  'between two samples'), **_SETPOINT_STYLE)
     ramp.set_ylabel('set-point $v$ [rad]')
     _legend_above(close, [h for ax in (close, ramp)
                           for h in ax.get_legend_handles_labels()[0]])

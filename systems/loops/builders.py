@@ -79,6 +79,10 @@ def state_space(block):
 
 
 def _as_block_list(blocks_, what='controller blocks'):
+    """The blocks as an interconnect takes them: transfer functions in
+    state space, python-control's discrete systems sampled at their own
+    period (`blocks.sampled`: python-control refuses to interconnect two
+    timebases)."""
     if isinstance(blocks_, ct.InputOutputSystem):
         blocks_ = [blocks_]
     if isinstance(blocks_, str):
@@ -88,7 +92,26 @@ def _as_block_list(blocks_, what='controller blocks'):
         if not isinstance(block, ct.InputOutputSystem):
             raise TypeError(f"{what} must be python-control systems, got "
                             f"{block!r:.60}")
-    return [state_space(block) for block in blocks_]
+    return [blocks.sampled(block) if ct.isdtime(block, strict=True)
+            else state_space(block) for block in blocks_]
+
+
+def _digital(controller, reference, digital):
+    """The controller's blocks and the reference model sampled as
+    `digital` says (`blocks.Digital`); the block that outputs ``i_ref``
+    carries the computation delay."""
+    digital = blocks.Digital.of(digital)
+
+    def made(block):
+        if blocks.is_sampled(block):
+            return [block]
+        delay = digital.delay and 'i_ref' in block.output_labels
+        out = blocks.sampled(block, digital.period, method=digital.method,
+                             phase=digital.phase, delay=delay)
+        return out if isinstance(out, list) else [out]
+
+    return ([b for block in controller for b in made(block)],
+            made(reference))
 
 
 def _check_signals(controller, others, measured):
@@ -150,7 +173,7 @@ def _reading_sensor(controller, sensor):
 
 
 def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
-                sensor=None, extra_blocks=(), outputs=(),
+                sensor=None, extra_blocks=(), outputs=(), digital=None,
                 name='closed_loop'):
     """Assemble a controller with the reference model and the plant.
 
@@ -181,6 +204,12 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
     outputs : list of str, optional
         Signals to expose besides ``theta, omega, yr, yr_dot, yr_ddot,
         i_ref, i`` and ``u``.
+    digital : float or blocks.Digital, optional
+        Run the controller digitally: its blocks and the reference model
+        `blocks.sampled` at this period (a `blocks.Digital` also gives
+        the method, the phase and a computation delay).  A controller
+        block that is discrete already (``ct.c2d(...)``, ``ct.nlsys(...,
+        dt=T)``) is sampled at its own period in any case.
     name : str, optional
         Name of the closed loop.
 
@@ -240,12 +269,14 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
             blocks.pi_current_controller(gains['kp'], gains['Ti'],
                                          gains['u_max'])]
         loop_outputs = list(_LOOP_OUTPUTS)
-    reference = blocks.reference_model(gains['lam1'], gains['lam2'])
+    reference = [blocks.reference_model(gains['lam1'], gains['lam2'])]
+    if digital is not None:
+        reading, reference = _digital(reading, reference[0], digital)
     loop_outputs += [s for s in outputs if s not in loop_outputs]
     sensing = [] if sensor is None else [sensor]
-    _check_signals(controller, [reference, *plant_blocks, *sensing,
-                                *extra_blocks], measured)
-    parts = [reference, *reading, *plant_blocks, *sensing, *extra_blocks]
+    _check_signals(reading, [*reference, *plant_blocks, *sensing,
+                             *extra_blocks], measured)
+    parts = [*reference, *reading, *plant_blocks, *sensing, *extra_blocks]
     blocks.check_parameter_clashes(parts)
     # params={}: each block keeps its own parameters (python-control would
     # otherwise merge them into one dict, the last block winning a name).
@@ -254,7 +285,7 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
 
 
 def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
-                  sensor=None, adapt=True, monitor=None,
+                  sensor=None, adapt=True, monitor=None, digital=None,
                   name='adaptive_loop'):
     """The paper's adaptive loop: law (13)-(14), filters (15), model (16).
 
@@ -284,6 +315,10 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
         estimates ``V + dissipated = V(0)`` no longer holds.  Asked for
         explicitly, it is included anyway: ``eps``, ``z1``, ``z2`` and
         ``V`` keep their definitions.
+    digital : float or blocks.Digital, optional
+        Run the law, its filters and the reference model digitally, at
+        this sample period (see `closed_loop`); the monitor stays
+        continuous (it observes).
     name : str, optional
         Name of the closed loop.
 
@@ -311,11 +346,11 @@ def adaptive_loop(ideal_current=False, *, plant=None, gains=None,
     return closed_loop(
         controller, plant=plant, ideal_current=ideal_current, sensor=sensor,
         gains={k: g[k] for k in _DRIVE_GAINS},
-        extra_blocks=extra, outputs=outputs, name=name)
+        extra_blocks=extra, outputs=outputs, digital=digital, name=name)
 
 
 def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
-             sensor=None, name='pid_loop'):
+             sensor=None, digital=None, name='pid_loop'):
     """The linear baseline: a PID position loop around the same plant.
 
     Parameters
@@ -331,6 +366,9 @@ def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
         nominal model (a fixed tuning, whatever the true plant is).
     sensor : InputOutputSystem, optional
         Angle sensor between arm and controller; see `closed_loop`.
+    digital : float or blocks.Digital, optional
+        Run the PID and the reference model digitally, at this sample
+        period (see `closed_loop`).
     name : str, optional
         Name of the closed loop.
 
@@ -342,4 +380,4 @@ def pid_loop(ideal_current=False, *, plant=None, gains=None, pid=None,
     p = merged_overrides('PID gain', pid, pid_gains())
     return closed_loop(blocks.pid_position_controller(**p), plant=plant,
                        gains=gains, ideal_current=ideal_current,
-                       sensor=sensor, name=name)
+                       sensor=sensor, digital=digital, name=name)

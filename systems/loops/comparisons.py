@@ -53,7 +53,7 @@ def nominal_model(model=None):
 
 
 def feedforward_pid_loop(ideal_current=False, *, plant=None, gains=None,
-                         pid=None, model=None, sensor=None,
+                         pid=None, model=None, sensor=None, digital=None,
                          name='feedforward_pid_loop'):
     """The PID baseline plus the nominal model's feed-forward current.
 
@@ -77,6 +77,9 @@ def feedforward_pid_loop(ideal_current=False, *, plant=None, gains=None,
         fixed model, whatever the true plant is.
     sensor : InputOutputSystem, optional
         Angle sensor between arm and controller; see `closed_loop`.
+    digital : float or blocks.Digital, optional
+        Run the controller and the reference model digitally (see
+        `closed_loop`).
     name : str, optional
         Name of the closed loop.
 
@@ -90,7 +93,8 @@ def feedforward_pid_loop(ideal_current=False, *, plant=None, gains=None,
     controller = blocks.feedforward_pid_controller(**p,
                                                    **nominal_model(model))
     return closed_loop(controller, plant=plant, gains=gains,
-                       ideal_current=ideal_current, sensor=sensor, name=name)
+                       ideal_current=ideal_current, sensor=sensor,
+                       digital=digital, name=name)
 
 
 def comparison_loops(ideal_current=False):

@@ -24,11 +24,15 @@ ESTIMATE_KEYS = ('a1', 'a2', 'b0', 'p')
 
 
 def _law_state_offset(loop):
-    """Index of ``a1_hat`` in the loop's state vector, or None."""
+    """Index of ``a1_hat`` in the loop's state vector, or None (a sampled
+    law's estimates are its law's states, the first of its states)."""
     if not isinstance(loop, ct.InterconnectedSystem):
         return None
     for block, offset in zip(loop.syslist, loop.state_offset, strict=True):
-        if list(block.state_labels) == blocks.ESTIMATE_SIGNALS:
+        law = blocks.declaration(block).law
+        own = list(block.state_labels)[:law.nstates] if law is not None \
+            else list(block.state_labels)
+        if own == blocks.ESTIMATE_SIGNALS:
             return offset
     return None
 

@@ -1,4 +1,5 @@
-"""Set-point sequences for the simulations."""
+"""Set-point sequences for the simulations (`setpoint_steps`) and the
+paper's scenario."""
 
 __all__ = ['setpoint_steps', 'PAPER_SETPOINTS', 'PAPER_HOLD',
            'ESTIMATE_CHOICES']
@@ -16,12 +17,14 @@ ESTIMATE_CHOICES = ('half', 'nominal')
 
 
 def setpoint_steps(levels, hold, dt=0.005):
-    """Time grid and a piecewise-constant set-point for python-control.
+    """Time grid and a set-point that steps from level to level.
 
-    python-control interpolates inputs linearly between time points, so
-    each step is placed between two time points `dt` apart (a ramp of one
-    sample, short against the 5 ms armature time constant); the grid is
-    uniform.
+    The set-point is a `systems.loops.steps.Steps`: `systems.simulate`
+    steps it exactly at ``k * hold`` (the value at a step's instant is
+    the new level), whatever the grid's spacing.  Read as an array (what
+    python-control's ``input_output_response`` reads) it is its samples
+    on the grid, which python-control interpolates linearly: each step a
+    ramp one spacing `dt` long, ending at the step's instant.
 
     Parameters
     ----------
@@ -34,14 +37,18 @@ def setpoint_steps(levels, hold, dt=0.005):
 
     Returns
     -------
-    timepts, v : ndarray
-        ``len(levels)*hold/dt + 1`` time points and the set-point on them.
+    timepts : ndarray
+        ``len(levels)*hold/dt + 1`` uniform time points.
+    v : Steps
+        The set-point, ``levels[k]`` from ``k * hold`` on, its grid
+        `timepts`.
     """
     # numpy and blocks (python-control) are loaded when a scenario is
     # made, not when its constants are read (the command line's --help).
     import numpy as np
 
     from blocks.checks import check_positive
+    from systems.loops.steps import Steps
     levels = np.asarray(levels, dtype=float)
     if levels.ndim != 1 or levels.size == 0 or not np.all(
             np.isfinite(levels)):
@@ -53,5 +60,5 @@ def setpoint_steps(levels, hold, dt=0.005):
         raise ValueError(f"hold ({hold}) must be a positive multiple of "
                          f"dt ({dt})")
     timepts = np.arange(levels.size * per_level + 1) * dt
-    index = np.minimum(np.arange(timepts.size) // per_level, levels.size - 1)
-    return timepts, levels[index]
+    starts = timepts[np.arange(levels.size) * per_level]  # grid points
+    return timepts, Steps(starts, levels, grid=timepts)

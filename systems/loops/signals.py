@@ -4,7 +4,8 @@ Every signal a loop of the toolbox carries, with its unit and meaning
 (`SIGNALS`, a `Signal` each); the requirements' margins, the CSV files'
 side files and the figures' axes read their units here.  `signals_of` is
 the one way a response is read: its time points and each output, and
-the set-point ``v``, as arrays by name; `signal` reads one output.
+the set-point ``v``, as arrays by name; `signal` reads one output;
+`moves` finds the set-point's moves in them.
 """
 
 from typing import NamedTuple
@@ -12,7 +13,26 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ['Signal', 'SIGNALS', 'SIGNAL_UNITS', 'signals_of', 'signal',
-           'unit_of']
+           'unit_of', 'Signals', 'Move', 'moves', 'STEPS_ATTRIBUTE']
+
+#: The attribute of a response that holds its set-point where it was
+#: given as steps (`systems.simulate` sets it): ``{'v': Steps}``.
+STEPS_ATTRIBUTE = 'input_steps'
+
+
+class Signals(dict):
+    """A response's signals by name, and where its inputs jump.
+
+    Attributes
+    ----------
+    jumps : dict
+        Input name -> the times its steps jump within the record (an
+        input given as samples has none: it ramps between them).
+    """
+
+    def __init__(self, values, jumps=None):
+        super().__init__(values)
+        self.jumps = dict(jumps or {})
 
 
 class Signal(NamedTuple):
@@ -94,9 +114,10 @@ def signals_of(resp):
     Returns
     -------
     t : ndarray
-    signals : dict of ndarray
+    signals : Signals
         Each output by its label, and the input ``v`` where the response
-        has one, each with the shape of `t`.
+        has one, each with the shape of `t`; its ``jumps`` say where a
+        set-point given as steps jumps.
     """
     t = np.asarray(resp.time, dtype=float)
     # The raw arrays, read once (each ``resp.outputs`` builds them anew).
@@ -107,7 +128,49 @@ def signals_of(resp):
             len(resp.input_labels), -1)
         v = u[list(resp.input_labels).index('v')]
         signals['v'] = np.broadcast_to(v, t.shape)
-    return t, signals
+    steps = getattr(resp, STEPS_ATTRIBUTE, None) or {}
+    jumps = {name: given.jumps(t[0], t[-1]) for name, given in steps.items()}
+    return t, Signals(signals, jumps)
+
+
+class Move(NamedTuple):
+    """A set-point move: samples ``first`` to ``stop`` (excluded)."""
+
+    first: int
+    stop: int
+    origin: float
+    target: float
+
+
+def moves(t, v, theta, jumps=None):
+    """The set-point moves of a record.
+
+    The record's start is the first move, from the arm's initial angle
+    ``theta[0]`` to ``v[0]``; each move lasts until the next starts.
+    Given as steps (`jumps`, their times), a move starts at its jump's
+    instant (the first sample there or after); given as samples, at the
+    sample before ``v`` changes (python-control ramps between samples: a
+    run of consecutive changing samples is one move).
+    """
+    if jumps is not None:
+        firsts = np.unique(np.searchsorted(t, np.asarray(jumps) - 1e-9 * (
+            1.0 + np.abs(np.asarray(jumps)))))
+        firsts = firsts[(firsts > 0) & (firsts < t.size)]
+        origins = [theta[0], *v[firsts - 1]]
+        targets = [v[0], *v[firsts]]
+    else:
+        changes = np.flatnonzero(np.diff(v) != 0)
+        breaks = np.flatnonzero(np.diff(changes) != 1)
+        firsts = changes[np.concatenate([[0], breaks + 1])] \
+            if changes.size else changes
+        lasts = changes[np.concatenate([breaks, [changes.size - 1]])] \
+            if changes.size else changes
+        origins = [theta[0], *v[firsts]]
+        targets = [v[0], *v[lasts + 1]]
+    starts = [0, *firsts.tolist()]
+    stops = [*firsts.tolist(), t.size]
+    return [Move(*move) for move in zip(starts, stops, origins, targets,
+                                        strict=True)]
 
 
 def signal(resp, name):

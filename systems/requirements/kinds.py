@@ -34,19 +34,20 @@ spike between the 5 ms samples of the paper's scenario is seen; a
 feature shorter than the resolution can pass unseen.
 
 A run that diverges has no response: `systems.verify` gives it margin
-``-inf`` and keeps its error.  Set-point moves are read from ``v``: a
-move starts at the sample before ``v`` changes (a ramp of consecutive
-changing samples is one move) and lasts until the next one starts; the
-record's start is the first move, from the arm's initial angle.
+``-inf`` and keeps its error.  Set-point moves are read from ``v``
+(`systems.loops.signals.moves`): a set-point given as steps moves at its
+jumps' instants; given as samples, a move starts at the sample before
+``v`` changes (a ramp of consecutive changing samples is one move); each
+lasts until the next one starts, and the record's start is the first
+move, from the arm's initial angle.
 """
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from systems.loops.signals import signals_of
+from systems.loops.signals import Move, moves, signals_of
 from systems.requirements.stl import (
     EDGE_TOLERANCE,
     OnFormula,
@@ -79,31 +80,6 @@ class Named(OnFormula):
         return self.formula.trace(t, signals)
 
 
-class Move(NamedTuple):
-    """A set-point move: samples ``first`` to ``stop`` (excluded)."""
-
-    first: int
-    stop: int
-    origin: float
-    target: float
-
-
-def moves(t, v, theta):
-    """The set-point moves of a response (see the module notes)."""
-    changes = np.flatnonzero(np.diff(v) != 0)
-    breaks = np.flatnonzero(np.diff(changes) != 1)
-    firsts = changes[np.concatenate([[0], breaks + 1])] \
-        if changes.size else changes
-    lasts = changes[np.concatenate([breaks, [changes.size - 1]])] \
-        if changes.size else changes
-    starts = [0, *firsts.tolist()]
-    stops = [*firsts.tolist(), t.size]
-    origins = [theta[0], *v[firsts]]
-    targets = [v[0], *v[lasts + 1]]
-    return [Move(*move) for move in zip(starts, stops, origins, targets,
-                                        strict=True)]
-
-
 @dataclass(frozen=True)
 class MoveRequirement(Requirement):
     """A predicate over each set-point move (`Tracks`, `Settles`,
@@ -126,7 +102,9 @@ class MoveRequirement(Requirement):
 
     def trace(self, t, signals):
         value = np.full(t.shape, np.inf)
-        for k, move in enumerate(moves(t, signals['v'], signals['theta'])):
+        jumps = getattr(signals, 'jumps', {}).get('v')
+        for k, move in enumerate(moves(t, signals['v'], signals['theta'],
+                                       jumps)):
             span = slice(move.first, move.stop)
             value[span] = self.on_move(t, signals, k, move, span)
         return np.minimum.accumulate(value[::-1])[::-1]

@@ -24,6 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from systems.errors import UnknownNameError
+from systems.loops.steps import Steps
 from systems.requirements.kinds import Margins, Requirement
 from systems.requirements.report import VerifyReport
 from systems.simulation.arguments import time_and_setpoint
@@ -50,14 +51,18 @@ def refine(timepts, v, resolution=RESOLUTION):
 
     Returns
     -------
-    timepts, v : ndarray
+    timepts : ndarray
         Every given time point, and in each interval the fewest evenly
-        spaced points that make the spacing at most `resolution`; `v`
-        linearly interpolated (the input `simulate` would apply anyway).
+        spaced points that make the spacing at most `resolution`.
+    v : ndarray or Steps
+        `v` linearly interpolated (the input `simulate` would apply
+        anyway); a set-point given as steps stays the same steps, on the
+        new grid.
     """
+    given = v if isinstance(v, Steps) else None
     timepts, v = time_and_setpoint(timepts, v)
     if resolution is None:
-        return timepts, v
+        return timepts, v if given is None else given.on(timepts)
     resolution = float(resolution)
     if not (0 < resolution < math.inf):
         raise ValueError(f"resolution must be positive and finite, got "
@@ -68,6 +73,8 @@ def refine(timepts, v, resolution=RESOLUTION):
     start = np.repeat(timepts[:-1], steps)
     fine = np.append(start + fractions * np.repeat(np.diff(timepts), steps),
                      timepts[-1])
+    if given is not None:
+        return fine, given.on(fine)
     return fine, np.interp(fine, timepts, v)
 
 

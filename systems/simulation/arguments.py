@@ -16,6 +16,7 @@ import numpy as np
 from systems.errors import UnknownNameError
 from systems.loops.checks import check_loop
 from systems.loops.initial import initial_state as _initial_state
+from systems.loops.steps import Steps
 from systems.simulation.guard import DivergenceGuard
 from systems.simulation.options import SimulationOptions, check_tolerances
 
@@ -130,8 +131,15 @@ def input_signals(values, timepts, labels=('v',)):
 
 
 def time_and_setpoint(timepts, v):
-    """Checked time points and the set-point ``v`` on them, both 1-D."""
+    """Checked time points and the set-point ``v`` on them, both 1-D.
+
+    A `Steps` set-point is read at the time points (its value just after
+    a jump at a jump's instant); an array is checked as `input_signals`
+    checks it.
+    """
     timepts = time_grid(timepts)
+    if isinstance(v, Steps):
+        return timepts, v.at(timepts)
     return timepts, input_signals(v, timepts)[0]
 
 
@@ -213,6 +221,10 @@ class CheckedRun:
         check_options`).
     options : SimulationOptions
         What the run was asked with.
+    steps : Steps or None
+        The set-point where it was given as steps (its jumps are exact:
+        the routes stop at each), None for samples (interpolated
+        linearly, as python-control interpolates them).
     """
 
     def __init__(self, loop, timepts, v, estimates, options):
@@ -222,6 +234,7 @@ class CheckedRun:
         self.loop = check_loop(loop)
         self.options = options
         self.timepts, self.v = time_and_setpoint(timepts, v)
+        self.steps = v if isinstance(v, Steps) else None
         self.x0 = _initial_state(loop, estimates, options.initial_state)
         self.bounds = check_state_bounds(loop, options.state_bounds)
         self.budget = check_count('step_budget', options.step_budget)
@@ -238,7 +251,9 @@ class CheckedRun:
         defaults), so that two ways of asking for the same run have one
         key.
         """
-        return {'timepts': self.timepts, 'v': self.v,
+        steps = None if self.steps is None else [
+            self.steps.times, self.steps.levels]
+        return {'timepts': self.timepts, 'v': self.v, 'v steps': steps,
                 'initial state': self.x0,
                 'state_bounds': dict(sorted(self.bounds.items())),
                 'step_budget': self.new_guard().budget,

@@ -6,6 +6,8 @@ import numpy as np
 from blocks.checks import check_finite
 from systems.loops.checks import check_loop, validate_params
 from systems.loops.parameters import plant_parameters
+from systems.loops.signals import STEPS_ATTRIBUTE
+from systems.loops.steps import Steps
 from systems.simulation.arguments import time_and_setpoint
 from systems.simulation.options import SimulationOptions
 from systems.simulation.simulator import simulate
@@ -47,7 +49,9 @@ def payload_change(M0, **physical):
 
 
 def _change_grid(timepts, v, change_time):
-    """The grid with `change_time` on it, and the index of that point."""
+    """The grid with `change_time` on it, the set-point on it and the
+    index of that point (a set-point given as steps stays steps)."""
+    steps = v if isinstance(v, Steps) else None
     timepts, v = time_and_setpoint(timepts, v)
     change_time = check_finite('change_time', change_time)
     t0, tf = timepts[0], timepts[-1]
@@ -57,11 +61,14 @@ def _change_grid(timepts, v, change_time):
     # A grid point within rounding of change_time is taken as the change.
     k = int(np.argmin(np.abs(timepts - change_time)))
     if abs(timepts[k] - change_time) <= 1e-9 * (tf - t0):
-        return timepts, v, k
+        return timepts, v if steps is None else steps, k
     k = int(np.searchsorted(timepts, change_time))
+    timepts_ = np.insert(timepts, k, change_time)
+    if steps is not None:
+        return timepts_, steps.on(timepts_), k
     # python-control interpolates v linearly: the inserted sample keeps it.
-    return (np.insert(timepts, k, change_time),
-            np.insert(v, k, np.interp(change_time, timepts, v)), k)
+    return (timepts_, np.insert(v, k, np.interp(change_time, timepts, v)),
+            k)
 
 
 def simulate_with_change(loop, timepts, v, change_time, params_after, *,
@@ -145,17 +152,20 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
     validate_params(loop, params_after)
     timepts, v, k = _change_grid(timepts, v, change_time)
 
-    before = simulate(loop, timepts[:k + 1], v[:k + 1], params=params,
+    first, second = ((v[:k + 1], v[k:]) if not isinstance(v, Steps) else
+                     (v.on(timepts[:k + 1]), v.on(timepts[k:])))
+    before = simulate(loop, timepts[:k + 1], first, params=params,
                       estimates=estimates, options=options)
     after = simulate(
-        loop, timepts[k:], v[k:], params={**params, **params_after},
+        loop, timepts[k:], second, params={**params, **params_after},
         options=options.replace(initial_state=dict(zip(
-            loop.state_labels, before.x[:, -1], strict=True))))
+            loop.state_labels, before.x[:, -1], strict=True)),
+            continued=True))
 
     def joined(first, second):
         return np.concatenate([first[..., :-1], second], axis=-1)
 
-    return ct.TimeResponseData(
+    resp = ct.TimeResponseData(
         joined(before.t, after.t), joined(before.y, after.y),
         joined(before.x, after.x), joined(before.u, after.u),
         issiso=before.issiso, output_labels=before.output_labels,
@@ -165,3 +175,6 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
         transpose=before.transpose, return_x=before.return_x,
         squeeze=before.squeeze, success=before.success and after.success,
         message=after.message if before.success else before.message)
+    if isinstance(v, Steps):
+        setattr(resp, STEPS_ATTRIBUTE, {'v': v})
+    return resp

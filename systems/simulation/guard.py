@@ -84,7 +84,7 @@ def _parts(loop):
 class DivergenceGuard:
     """A per-step check of the solver's state: bounds and the stall rule.
 
-    The fast path calls it after every step (``step_check``); for
+    The numpy path calls it after every step (``step_check``); for
     python-control it runs as a solve_ivp event (`fast.with_step_check`).
     See the module notes for the stall rule.
 

@@ -107,6 +107,10 @@ class SimulationOptions:
         The solver's options, `DEFAULT_TOLERANCES` for those not given.
     path : str
         'auto', 'compiled', 'numpy' or 'python-control'.
+    continued : bool
+        The run continues one that ended at its first instant (as
+        `simulate_with_change` continues): sampled blocks due there have
+        run, their work is in the initial state.
     """
 
     initial_state: dict = None
@@ -115,6 +119,7 @@ class SimulationOptions:
     solve_ivp_method: str = DEFAULT_SOLVER
     solve_ivp_kwargs: dict = None
     path: str = 'auto'
+    continued: bool = False
 
     def __post_init__(self):
         given = self.solve_ivp_kwargs

@@ -1,6 +1,6 @@
 """The probe of declared feedthrough: a declaration the run relies on.
 
-The fast path evaluates a block declared without feedthrough before its
+The numpy path evaluates a block declared without feedthrough before its
 inputs are known (`graph`).  A block whose output function reads an input
 it declares it does not read would then silently get the wrong answer;
 `probe_feedthrough` finds such a block before a run, from two evaluations
@@ -111,7 +111,7 @@ def probe_feedthrough(loop, x0, params=None, t0=0.0):
     (`blocks.declaration(block).feedthrough`, per output and input) says
     does not read some of its inputs is evaluated at its initial state,
     with the run's parameters, once with zero inputs and once with those
-    inputs set to other values.  The fast path calls this at the start of
+    inputs set to other values.  The numpy path calls this at the start of
     every simulation; `systems.simulate` may call it for any loop.
 
     Parameters

@@ -13,7 +13,7 @@ import numpy as np
 
 from systems.errors import SimulationError
 from systems.loops.checks import validate_params, validate_variants
-from systems.loops.signals import signals_of
+from systems.loops.signals import STEPS_ATTRIBUTE, signals_of
 from systems.simulation import numpy_path
 from systems.simulation.arguments import CheckedRun, check_count
 from systems.simulation.diagnosis import likely_causes, with_causes
@@ -129,7 +129,7 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     route = choice.choose(loop, options.solve_ivp_method, options.path)
     resp = route.run(run, params, route.options(run.kwargs, loop.nstates))
     _check_finite_outputs(loop, resp)
-    return resp
+    return _with_steps(resp, run)
 
 
 def simulate_batch(loop, timepts, v, variants, *, estimates=None,
@@ -141,7 +141,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
 
     Each response is the one `simulate` gives for that variant.  On the
     compiled path the variants run one after the other (each takes its own
-    steps: a few milliseconds each); on the numpy fast path they are integrated
+    steps: a few milliseconds each); on the numpy path they are integrated
     together in batches, as one system (block functions broadcast over a
     variant axis, `systems.simulation.numpy_path`), in which each passes an
     error test at least as strict as alone, so each equals its own run to the
@@ -164,7 +164,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         As for `simulate` (solve_ivp's ``events``, ``dense_output`` and
         ``args`` are not available in a batch).
     batch_size : int, optional
-        Variants per integration on the numpy fast path, a positive
+        Variants per integration on the numpy path, a positive
         integer; by default its fixed batch size
         (`systems.simulation.numpy_path.NumpyLoop.simulate_batch`).
     return_exceptions : bool, optional
@@ -198,8 +198,10 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         raise ValueError(f"solve_ivp options {refused} are not available "
                          "in a batch: use simulate")
     route = choice.choose(loop, options.solve_ivp_method, options.path)
-    results = [_checked(loop, result) for result in route.run_batch(
-        run, variants, route.options(run.kwargs, loop.nstates), batch_size)]
+    results = [_with_steps(_checked(loop, result), run)
+               for result in route.run_batch(
+                   run, variants, route.options(run.kwargs, loop.nstates),
+                   batch_size)]
     if not return_exceptions:
         for result in results:
             if isinstance(result, Exception):
@@ -213,6 +215,15 @@ def _options(options, **keywords):
     given = {name: value for name, value in keywords.items()
              if value is not None and (name, value) != ('path', 'auto')}
     return SimulationOptions.given(options, given, 'simulate')
+
+
+def _with_steps(resp, run):
+    """The response with its set-point's steps, where given so
+    (`systems.loops.signals.STEPS_ATTRIBUTE`: its moves are at the
+    jumps)."""
+    if run.steps is not None and not isinstance(resp, Exception):
+        setattr(resp, STEPS_ATTRIBUTE, {'v': run.steps})
+    return resp
 
 
 def _checked(loop, result):

@@ -32,7 +32,12 @@ from systems.loops.scenarios import (
     PAPER_SETPOINTS,
     setpoint_steps,
 )
-from systems.loops.signals import SIGNALS, Signal, signals_of
+from systems.loops.signals import (
+    SIGNALS,
+    STEPS_ATTRIBUTE,
+    Signal,
+    signals_of,
+)
 from systems.simulation.routes import choose
 from systems.simulation.simulator import simulate
 
@@ -50,8 +55,8 @@ __all__ = ['run_paper_scenario', 'initial_estimates', 'metrics_table',
 #: ``L/kp`` = 1 ms with the nominal current loop) is drawn by its samples.
 DETAIL_STEP = 1e-4
 
-#: Window of `resolve_step` around the step [s]: from 10 ms before (the
-#: set-point's 5 ms ramp included) to 30 ms after.
+#: Window of `resolve_step` around the step [s]: from 10 ms before (a
+#: set-point given as samples ramps over the 5 ms before) to 30 ms after.
 DETAIL_WINDOW = (-0.010, 0.030)
 
 
@@ -61,7 +66,7 @@ class StepDetail(NamedTuple):
     Attributes
     ----------
     step_time : float
-        When the set-point reaches its new value [s] (the end of its ramp).
+        When the set-point reaches its new value [s] (`largest_step`).
     response : TimeResponseData
         The loop's response over the window around `step_time`, on a grid
         of `DETAIL_STEP` (the same states as the run it was cut from, to
@@ -119,15 +124,17 @@ def initial_estimates(kind='half', truth=None):
 
 
 def largest_step(resp):
-    """End time of the largest set-point step of a response [s].
+    """The time of the largest set-point step of a response [s].
 
-    A step between two samples is a ramp between them (python-control
-    interpolates inputs linearly); its end is the first sample at the new
-    value.  A record without a step gives its start, where the set-point
-    meets the reference model at rest.
+    For a set-point given as steps, its instant; for one given as samples
+    (a ramp between two of them, as python-control interpolates), the
+    ramp's end, the first sample at the new value.  A record without a
+    step gives its start, where the set-point meets the reference model
+    at rest.
     """
     t, signals = signals_of(resp)
-    jumps = np.abs(np.diff(signals['v']))
+    v = signals['v']
+    jumps = np.abs(np.diff(v))
     if not np.any(jumps):
         return float(t[0])
     return float(t[np.argmax(jumps) + 1])
@@ -138,8 +145,9 @@ def resolve_step(loop, resp, step_time=None, *, window=DETAIL_WINDOW,
     """Simulate the loop again around a set-point step, on a fine grid.
 
     The run restarts from the state of `resp` at the sample where the
-    window begins and follows the same set-point (interpolated linearly
-    between the samples of `resp`, as the solver saw it).
+    window begins and follows the same set-point (its steps, where it was
+    given as steps; else interpolated linearly between the samples of
+    `resp`, as the solver saw them).
 
     Parameters
     ----------
@@ -148,7 +156,8 @@ def resolve_step(loop, resp, step_time=None, *, window=DETAIL_WINDOW,
     resp : TimeResponseData
         Its response (with states, as `systems.simulate` returns it).
     step_time : float, optional
-        The end of the step's ramp [s]; default `largest_step` of `resp`.
+        The step's time [s] (`largest_step`); default the largest step of
+        `resp`.
     window : (float, float), optional
         Start and end of the window relative to `step_time` [s]; the start
         is moved back to a sample of `resp` and not before its start.
@@ -171,7 +180,9 @@ def resolve_step(loop, resp, step_time=None, *, window=DETAIL_WINDOW,
                                        side='right')) - 1)
     end = min(t[-1], step_time + window[1])
     timepts = t[first] + dt * np.arange(round((end - t[first]) / dt) + 1)
-    v = np.interp(timepts, t, signals_of(resp)[1]['v'])
+    steps = (getattr(resp, STEPS_ATTRIBUTE, None) or {}).get('v')
+    v = steps.on(timepts) if steps is not None else np.interp(
+        timepts, t, signals_of(resp)[1]['v'])
     state = dict(zip(loop.state_labels, np.asarray(resp.states)[:, first],
                      strict=True))
     detail = simulate(loop, timepts, v, initial_state=state,

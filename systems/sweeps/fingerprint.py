@@ -131,7 +131,9 @@ def _declaration(declared, where, walk):
         'kernel': (None if declared.kernel is None
                    else _kernel(declared.kernel, where, walk)),
         'kernel_params': list(declared.kernel_params),
-        'causes': list(declared.causes)}
+        'causes': list(declared.causes),
+        'sampling': canonical(declared.sampling, where, walk),
+        'law': canonical(declared.law, f'{where} law', walk)}
 
 
 def _system(sys_, walk):

@@ -60,7 +60,8 @@ class _Loop:
             takes_estimates(loop) else None
         run = CheckedRun(      # simulate's own checks
             loop, timepts, v, self.estimates, options)
-        self.timepts, self.v = run.timepts, run.v
+        self.timepts = run.timepts       # a set-point given as steps
+        self.v = run.v if run.steps is None else run.steps.on(run.timepts)
         route = simulation_route(loop, options)
         self.path, self.method = route.path, route.method
         if measure_key is None:

@@ -9,6 +9,7 @@ and per structure: new parameter values, set-points, time grids or
 initial states never recompile.
 """
 
+import ctypes
 import weakref
 from typing import NamedTuple
 
@@ -88,6 +89,7 @@ class KernelLoop:
 
     def __init__(self, loop, plan, module):
         self.loop, self.plan, self.module = loop, plan, module
+        self._discrete = None
 
     def packed(self, params=None):
         """The packed parameter vector, python-control's merge applied.
@@ -104,20 +106,39 @@ class KernelLoop:
             P[offset:offset + len(values)] = values
         return P
 
-    def buffer(self, timepts, inputs, P, t_eval=None, addresses=None):
+    def buffer(self, timepts, inputs, P, t_eval=None, addresses=None,
+               steps=None):
         """The time grid, the report times and the run's buffer.
 
         `addresses` are the C functions CVODE's callbacks call (zeros for
-        a solver that calls the module's njit functions instead).
+        a solver that calls the module's njit functions instead); with
+        `steps` (a `systems.loops.steps.Steps`, the one input) the buffer
+        holds its times and levels, read as steps, and `inputs` serve only
+        the response.
         """
         T = np.ascontiguousarray(timepts, dtype=float)
         t_eval = T if t_eval is None else np.ascontiguousarray(
             t_eval, dtype=float)
-        U = np.ascontiguousarray(inputs, dtype=float).reshape(
-            self.loop.ninputs, T.size)
         addresses = addresses or {'N_VGetArrayPointer': 0,
                                   'SUNDenseMatrix_Data': 0}
+        if steps is not None:
+            return T, t_eval, runtime.pack_buffer(
+                addresses, P, np.ascontiguousarray(steps.times),
+                np.ascontiguousarray(steps.levels)[None], mode=1)
+        U = np.ascontiguousarray(inputs, dtype=float).reshape(
+            self.loop.ninputs, T.size)
         return T, t_eval, runtime.pack_buffer(addresses, P, T, U)
+
+    @property
+    def discrete(self):
+        """The module's ``discrete_callback`` as a ctypes function (what
+        CVODE's driver calls at a sample instant)."""
+        if self._discrete is None:
+            signature = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double,
+                                         ctypes.c_void_p, ctypes.c_void_p,
+                                         ctypes.c_void_p)
+            self._discrete = signature(self.module.discrete_callback.address)
+        return self._discrete
 
     def result(self, times, X, buffer, info, message=''):
         """The `Run` of states `X` (m, n) at `times`, info an `Info`."""

@@ -12,13 +12,24 @@ requested times come from CVODE's interpolant (``CVodeGetDky``), as
 
 The run's data travel in one float64 buffer (CVODE's ``user_data``):
 
-``[getarray, densedata, nT, bad | P (np) | T (nT) | U (nu*nT)]``
+``[getarray, densedata, nT, bad, mode, piece | P (np) | T (nT) |
+U (nu*nT)]``
 
 the first two entries being C function addresses (stored as int64), then
 the number of time points, a count of right-hand sides (or Jacobians)
 that were not finite (the callbacks report them to CVODE as recoverable
-failures), then the packed parameters, the time grid and the inputs on
-it, so that new parameters, grids or inputs never recompile anything.
+failures), how the inputs are read (`inputs_at`: 0, interpolated
+linearly between the time points, as python-control does; 1, steps: each
+value from its time on, the level of a piece of the run read at the
+piece's start) and the start of the piece integrated, then the packed
+parameters, the time grid (or the steps' times) and the inputs on it, so
+that new parameters, grids or inputs never recompile anything.
+
+A run with events (`systems.simulation.schedule`: the jumps of steps,
+the samples of sampled blocks) is integrated from one event to the next,
+CVODE stopped at each (``CVodeSetStopTime``) and started anew there
+(``CVodeReInit``) after the event: the new level, the sampled blocks'
+work (the generated module's ``discrete_callback``).
 Compiled code divides by zero as numpy does (inf, nan), since a
 compiled callback cannot raise.
 """
@@ -33,15 +44,20 @@ from numba.extending import intrinsic
 from systems.simulation.compiled import sundials as cv
 from systems.simulation.guard import stall_code
 
-__all__ = ['HEADER', 'NOT_FINITE', 'integrate', 'interpolate', 'array_of',
-           'pack_buffer', 'parts', 'STATUS', 'INFO', 'Info', 'info_of']
+__all__ = ['HEADER', 'NOT_FINITE', 'MODE', 'PIECE', 'integrate',
+           'interpolate', 'inputs_at', 'array_of', 'pack_buffer', 'parts',
+           'STATUS', 'INFO', 'Info', 'info_of']
 
 #: Entries before the parameters in the run's buffer.
-HEADER = 4
+HEADER = 6
 
 #: Where the buffer counts the right-hand sides (or Jacobians) that were
 #: not finite (``bad`` above).
 NOT_FINITE = 3
+
+#: Where the buffer says how the inputs are read, and when the piece of
+#: the run integrated began (`inputs_at`).
+MODE, PIECE = 4, 5
 
 #: Codes `integrate` returns (CVODE's own failures are its negative flags).
 STATUS = {'done': 0, 'diverged': 1, 'not finite': 2, 'stalled': 3,
@@ -130,22 +146,72 @@ def interpolate(T, U, nu, t, out):
         out[m] = U[m * nT + k - 1] * (1. - dt) + U[m * nT + k] * dt
 
 
-def pack_buffer(addresses, P, T, U):
-    """The run's buffer (see the module docstring)."""
+@njit(cache=True)
+def inputs_at(buffer, T, U, nu, t, out, within_piece):
+    """The inputs at time t, as the buffer's mode says to read them.
+
+    Interpolated (mode 0, `interpolate`); or steps (mode 1): the value
+    from the last of the times at or before the piece's start, within a
+    piece (`within_piece`: the solver's last step of a piece ends where
+    the next level begins), else at t (a value just after a jump at its
+    instant).
+    """
+    if buffer[MODE] == 0.0:
+        interpolate(T, U, nu, t, out)
+        return
+    time = buffer[PIECE] if within_piece else t
+    nT = T.shape[0]
+    k = 0
+    while k + 1 < nT and T[k + 1] <= time:
+        k += 1
+    for m in range(nu):
+        out[m] = U[m * nT + k]
+
+
+def pack_buffer(addresses, P, T, U, mode=0):
+    """The run's buffer (see the module docstring); `mode` 1: the inputs
+    are steps at the times T."""
     nT = T.size
     buffer = np.zeros(HEADER + P.size + U.size + nT)
     buffer[:2].view(np.int64)[:] = (addresses['N_VGetArrayPointer'],
                                     addresses['SUNDenseMatrix_Data'])
     buffer[2] = nT
+    buffer[MODE] = mode
+    buffer[PIECE] = T[0]
     buffer[HEADER:HEADER + P.size] = P
     buffer[HEADER + P.size:HEADER + P.size + nT] = T
     buffer[HEADER + P.size + nT:] = U.reshape(-1)
     return buffer
 
 
+@njit(cache=True)
+def _counted(L, memory, cell, info):
+    """Add CVODE's counters since its last (re)start to `info`."""
+    L[cv.CVodeGetNumRhsEvals](memory, cell.ctypes)
+    info[INFO_RHS_CALLS] += cell[0]
+    L[cv.CVodeGetNumJacEvals](memory, cell.ctypes)
+    info[INFO_JACOBIANS] += cell[0]
+    L[cv.CVodeGetNumLinRhsEvals](memory, cell.ctypes)
+    info[INFO_RHS_CALLS] += cell[0]
+
+
+@njit(cache=True)
+def _outside(yd, bounds, t, info):
+    """The step check's bounds: 0, or the status of a state past its
+    bound (or not finite), `info` filled."""
+    for i in range(yd.shape[0]):
+        if not abs(yd[i]) <= bounds[i]:
+            info[INFO_T], info[INFO_STATE] = t, i
+            info[INFO_VALUE] = yd[i]
+            return STATUS_DIVERGED if yd[i] == yd[i] and \
+                abs(yd[i]) != np.inf else STATUS_NOT_FINITE
+    return 0
+
+
 @njit(cache=True, nogil=True)
 def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
-              first_step, bounds, budget, X, info):
+              first_step, bounds, budget, X, info, events, due, start,
+              discrete):
     """One run: CVODE BDF from ``t_eval[0]`` to `tf`, states at `t_eval`.
 
     Parameters
@@ -158,7 +224,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
         The run's data (`pack_buffer`).
     x0 : ndarray (n,)
     t_eval : ndarray (m,)
-        Increasing times from the start; states are reported there.
+        Increasing times from the start; states are reported there (at
+        an event's instant, the state just after it).
     tf : float
         End of the run (at least ``t_eval[-1]``).
     rtol, atol : float
@@ -168,13 +235,22 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
         A state past its bound (or not finite) ends the run.
     budget : float
         The step budget of the stall rule
-        (`systems.simulation.guard.stall_code`), applied after every step as
-        `systems.simulate` applies it.
+        (`systems.simulation.guard.stall_code`), applied after every step
+        as `systems.simulate` applies it, over the whole run.
     X : ndarray (m, n)
         Filled with the states at `t_eval` (as far as the run got).
     info : ndarray (len(INFO),)
         Filled as `INFO` names its entries (`info_of` reads it): the
         status, the time and state index of a failure, CVODE's counters.
+    events : ndarray (k,)
+        The run's events after its start (`systems.simulation.schedule`),
+        increasing, at most `tf`; empty for a run without any.
+    due : ndarray of uint8 (k, ns)
+        The sampled blocks that run at each event.
+    start : ndarray of uint8 (ns,)
+        The sampled blocks that run at the start.
+    discrete : ctypes function
+        The loop's ``discrete_callback(t, x, buffer, due)``.
 
     Returns
     -------
@@ -209,9 +285,17 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
         dd = carray(L[cv.N_VGetArrayPointer](dky), n)
         for i in range(n):
             yd[i] = x0[i]
-            X[0, i] = x0[i]
+        buffer[PIECE] = t_eval[0]
+        for j in range(start.shape[0]):      # samples at the start
+            if start[j]:
+                discrete(t_eval[0], yd.ctypes, buffer.ctypes, start.ctypes)
+                status = _outside(yd, bounds, t_eval[0], info)
+                break
+        for i in range(n):
+            X[0, i] = yd[i]
         filled = 1
-        status = L[cv.CVodeInit](memory, rhs, t_eval[0], y)
+        if status == 0:
+            status = L[cv.CVodeInit](memory, rhs, t_eval[0], y)
         if status == 0:
             status = L[cv.CVodeSStolerances](memory, rtol, atol)
         if status == 0:
@@ -222,8 +306,11 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
             status = L[cv.CVodeSetMaxNumSteps](memory, -1)   # no limit:
         if status == 0:                      # the rule's budget applies
             status = L[cv.CVodeSetUserData](memory, buffer.ctypes)
+        nevents = events.shape[0]
+        event = 0
+        t_stop = events[0] if nevents > 0 else tf
         if status == 0:
-            status = L[cv.CVodeSetStopTime](memory, tf)
+            status = L[cv.CVodeSetStopTime](memory, t_stop)
         if status == 0:     # no "t + h = t" warnings: the guard judges
             status = L[cv.CVodeSetMaxHnilWarns](memory, -1)
         if status == 0 and max_step > 0:
@@ -233,26 +320,23 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
         span = tf - t_eval[0]
         steps = 0
         while status == 0:
-            flag = L[cv.CVode](memory, tf, y, t_now.ctypes, cv.CV_ONE_STEP)
+            flag = L[cv.CVode](memory, t_stop, y, t_now.ctypes,
+                               cv.CV_ONE_STEP)
             if flag < 0:
                 status = flag
                 info[INFO_T] = t_now[0]
                 break
             steps += 1
-            for i in range(n):               # the step check
-                if not abs(yd[i]) <= bounds[i]:
-                    status = STATUS_DIVERGED if yd[i] == yd[i] and \
-                        abs(yd[i]) != np.inf else STATUS_NOT_FINITE
-                    info[INFO_T], info[INFO_STATE] = t_now[0], i
-                    info[INFO_VALUE] = yd[i]
-                    break
+            status = _outside(yd, bounds, t_now[0], info)
             if status != 0:
                 break
             if stall_code(steps, t_now[0] - t_eval[0], span, budget):
                 status = STATUS_STALLED
                 info[INFO_T] = t_now[0]
                 break
-            while filled < m and t_eval[filled] <= t_now[0]:
+            at_event = event < nevents and t_now[0] >= t_stop
+            while filled < m and (t_eval[filled] < t_now[0] or (
+                    t_eval[filled] == t_now[0] and not at_event)):
                 flag = L[cv.CVodeGetDky](memory, t_eval[filled], 0, dky)
                 if flag < 0:
                     status = flag
@@ -260,15 +344,37 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
                 for i in range(n):
                     X[filled, i] = dd[i]
                 filled += 1
-            if status != 0 or t_now[0] >= tf:
+            if status != 0:
                 break
+            if not at_event:
+                if t_now[0] >= tf:
+                    break
+                continue
+            # The event at t_stop: the new piece's level, the samples.
+            t_event = t_stop
+            buffer[PIECE] = t_event
+            for j in range(due.shape[1]):
+                if due[event, j]:
+                    discrete(t_event, yd.ctypes, buffer.ctypes,
+                             due[event].ctypes)
+                    break
+            status = _outside(yd, bounds, t_event, info)
+            if status != 0:
+                break
+            while filled < m and t_eval[filled] <= t_event:
+                for i in range(n):
+                    X[filled, i] = yd[i]
+                filled += 1
+            event += 1
+            if t_event >= tf:
+                break
+            t_stop = events[event] if event < nevents else tf
+            _counted(L, memory, cell, info)
+            status = L[cv.CVodeReInit](memory, t_event, y)
+            if status == 0:
+                status = L[cv.CVodeSetStopTime](memory, t_stop)
         info[INFO_STEPS] = steps
-        L[cv.CVodeGetNumRhsEvals](memory, cell.ctypes)
-        info[INFO_RHS_CALLS] = cell[0]
-        L[cv.CVodeGetNumJacEvals](memory, cell.ctypes)
-        info[INFO_JACOBIANS] = cell[0]
-        L[cv.CVodeGetNumLinRhsEvals](memory, cell.ctypes)
-        info[INFO_RHS_CALLS] += cell[0]
+        _counted(L, memory, cell, info)
         L[cv.CVodeGetCurrentStep](memory, value.ctypes)
         info[INFO_LAST_STEP] = value[0]
     info[INFO_STATUS] = status

@@ -129,7 +129,7 @@ class BlockSlice:
 
 @dataclass(frozen=True)
 class Diagram:
-    """The analysis of a loop's diagram that the fast path evaluates.
+    """The analysis of a loop's diagram that the numpy path evaluates.
 
     Built once per loop by `Diagram.of`; it holds the loop's blocks but
     not the loop, and everything a generated right-hand side needs.  One
@@ -299,7 +299,7 @@ def feedthrough_cycles(loop):
     through inputs that the declarations let reach outputs.  Only such a
     cycle can keep python-control's fixed-point sweeps from settling (an
     algebraic loop); without one, its "algebraic loop detected" means a
-    signal that is not finite.  The fast path sweeps every block-level
+    signal that is not finite.  The numpy path sweeps every block-level
     cycle (`Diagram.cycles`), which includes these.
 
     Parameters

@@ -132,7 +132,7 @@ class ColumnEvaluator:
                 mode = self.plain[b.index][1].mode
                 if mode is not None:
                     modes[b.name] = mode
-            elif k == 'linear' or (k == 'kernel' and (
+            elif k in ('linear', 'sampled') or (k == 'kernel' and (
                     b.declaration.kernel.output is not None
                     or b.declaration.kernel.output_and_update is not None)):
                 modes[b.name] = 'vector'
@@ -147,7 +147,10 @@ class ColumnEvaluator:
     def _output(self, b, t, X, sig, U, dX):
         """Block b's outputs (and a fused kernel's derivative) from U."""
         k, ys, xs = self.kinds[b.index], b.outputs, b.states
-        if k == 'kernel':
+        if k == 'sampled':          # between samples: the held outputs
+            start = xs.start + b.declaration.law.nstates
+            sig[ys] = X[start:start + b.noutputs]
+        elif k == 'kernel':
             kernel, kp = b.declaration.kernel, self.params[b.index].kernel
             both, out = kernel.output_and_update, kernel.output
             try:
@@ -180,6 +183,9 @@ class ColumnEvaluator:
 
     def _update(self, b, t, X, sig, dX):
         k, xs = self.kinds[b.index], b.states
+        if k == 'sampled':          # its states stand still between samples
+            dX[xs] = 0.0
+            return
         U = _gather(b.inputs, sig)
         if k == 'kernel':
             kernel, kp = b.declaration.kernel, self.params[b.index].kernel

@@ -37,13 +37,17 @@ from blocks.kernel import returned
 from systems.errors import AlgebraicLoopError, SimulationError
 from systems.simulation.diagram.graph import python_control_functions
 
-__all__ = ['scalar_rhs', 'kind', 'evaluated',
+__all__ = ['scalar_rhs', 'scalar_signals', 'kind', 'evaluated',
            'unsettled']
 
 
 def kind(block):
-    """'kernel', 'linear' or 'plain': how a `BlockSlice` is evaluated."""
+    """'sampled', 'kernel', 'linear' or 'plain': how a `BlockSlice` is
+    evaluated (a sampled block between its samples: its held outputs,
+    its states standing still)."""
     sys = block.system
+    if block.declaration.sampling is not None:
+        return 'sampled'
     if block.declaration.kernel is not None:
         return 'kernel'
     if isinstance(sys, ct.StateSpace) and not isinstance(
@@ -209,6 +213,18 @@ def _linear(b):
     return _Scalar(output, update if b.nstates else None, get)
 
 
+def _sampled(b):
+    """A sampled block between samples: its outputs the held ones, after
+    its law's states; no derivative (its states stand still)."""
+    a, z = b.outputs.start, b.outputs.stop
+    start = b.states.start + b.declaration.law.nstates
+
+    def output(t, xl, xa, sig, dx, u):
+        sig[a:z] = xl[start:start + b.noutputs]
+
+    return _Scalar(output, None, _getter(b.inputs))
+
+
 def _flat(result, name, what, expected):
     values = np.asarray(result, dtype=float).reshape(-1)
     if values.size != expected:
@@ -281,16 +297,32 @@ def scalar_rhs(diagram, input_at, params):
         Per block, its kernel's packed scalars or its parameter dict
         (`params.packed`).
     """
+    f, _ = _evaluation(diagram, input_at, params, every_stage=False)
+    return f
+
+
+def scalar_signals(diagram, input_at, params):
+    """The loop's signals ``g(t, x) -> list`` (every block's outputs, the
+    loop inputs), all stages evaluated: what a sampled block reads at a
+    sample instant."""
+    _, g = _evaluation(diagram, input_at, params, every_stage=True)
+    return g
+
+
+_MEMBERS = {'kernel': _kernel, 'linear': lambda b, p: _linear(b),
+            'plain': _plain, 'sampled': lambda b, p: _sampled(b)}
+
+
+def _evaluation(diagram, input_at, params, every_stage):
+    """``(f, g)``: the right-hand side and the signals (see above)."""
     kinds = [kind(b) for b in diagram.blocks]
-    members = []
-    for b, p in zip(diagram.blocks, params, strict=True):
-        members.append(_kernel(b, p) if kinds[b.index] == 'kernel'
-                       else _linear(b) if kinds[b.index] == 'linear'
-                       else _plain(b, p))
+    members = [_MEMBERS[kinds[b.index]](b, p)
+               for b, p in zip(diagram.blocks, params, strict=True)]
     steps = []
     for stage in diagram.stages:
-        if not any(evaluated(diagram, diagram.blocks[i], kinds)
-                   for i in stage.blocks):
+        if not every_stage and not any(
+                evaluated(diagram, diagram.blocks[i], kinds)
+                for i in stage.blocks):
             continue
         if stage.cycle:
             steps.append(_cycle(diagram, stage,
@@ -299,9 +331,10 @@ def scalar_rhs(diagram, input_at, params):
             b = diagram.blocks[stage.blocks[0]]
             steps.append(_single(members[b.index], (0.0,) * b.ninputs,
                                  b.feedthrough))
+    outputs = list(steps)
     steps += [m.update for m in members if m.update is not None]
     n, nsig = diagram.nstates, diagram.nsignals
-    arrays = any(k != 'kernel' for k in kinds)
+    arrays = any(k not in ('kernel', 'sampled') for k in kinds)
     sig, dx = [0.0] * nsig, [0.0] * n
     inputs = diagram.inputs
 
@@ -313,4 +346,12 @@ def scalar_rhs(diagram, input_at, params):
             step(t, xl, xa, sig, dx)
         return np.array(dx)
 
-    return f
+    def g(t, x):
+        xl = x.tolist()
+        xa = np.array(x, dtype=float) if arrays else None
+        sig[inputs] = input_at(t)
+        for step in outputs:
+            step(t, xl, xa, sig, dx)
+        return list(sig)
+
+    return f, g

@@ -17,6 +17,11 @@ from systems.simulation.diagram.graph import Diagram
 from systems.simulation.diagram.params import columns_of, merged, packed
 from systems.simulation.numpy_path import batch
 from systems.simulation.numpy_path.evaluate import scalar_rhs
+from systems.simulation.numpy_path.hybrid import (
+    Samples,
+    SegmentInput,
+    integrate_events,
+)
 from systems.simulation.numpy_path.inputs import (
     input_at,
     interpolate,
@@ -30,7 +35,12 @@ from systems.simulation.numpy_path.jacobian import (
     structure,
 )
 from systems.simulation.numpy_path.results import rebuild, response
-from systems.simulation.numpy_path.stepping import solve, solver_options
+from systems.simulation.numpy_path.stepping import (
+    SOLVE_IVP_ONLY,
+    not_finite,
+    solve,
+    solver_options,
+)
 from systems.simulation.probe import probe_blocks
 
 __all__ = ['NumpyLoop', 'numpy_loop']
@@ -58,7 +68,7 @@ def _maps(loop):
 
 
 def numpy_loop(loop):
-    """An interconnected loop prepared for the numpy fast path.
+    """An interconnected loop prepared for the numpy path.
 
     (Named ``compile_loop``/``CompiledLoop`` before: nothing here is
     compiled to machine code; that is `systems.simulation.compiled`.)
@@ -78,7 +88,7 @@ def numpy_loop(loop):
     Raises
     ------
     RouteNotApplicableError
-        Where the fast path cannot apply (not an interconnect, discrete
+        Where the numpy path cannot apply (not an interconnect, discrete
         time, a block with overridden internals); ``reason`` says which.
         Simulate such a loop with `control.input_output_response`.
     """
@@ -96,6 +106,24 @@ def numpy_loop(loop):
         except TypeError:
             pass
     return NumpyLoop(loop, analysis.diagram, analysis.structure)
+
+
+def _with_events(fun, x0, options, schedule, samples, segment, step_check):
+    """`hybrid.integrate_events`, the states not finite a failure (as
+    `stepping.solve` has it)."""
+    refused = sorted(SOLVE_IVP_ONLY & set(options.kwargs))
+    if refused or options.t_eval is None:
+        raise ValueError(
+            f"solve_ivp options {refused or ['t_eval=None']} are not "
+            "available where the run stops at events (a set-point given as "
+            "steps, sampled blocks): the run is integrated piece by piece")
+    result = integrate_events(fun, x0, options.t_eval, schedule, samples,
+                              segment, options.method, options.kwargs,
+                              step_check)
+    if result.success and not np.all(np.isfinite(result.y)):
+        result = result._replace(success=False,
+                                 message=not_finite(result.t, result.y))
+    return result
 
 
 class NumpyLoop:
@@ -173,7 +201,7 @@ class NumpyLoop:
     def simulate(self, timepts, inputs=0., initial_state=0., params=None, *,
                  t_eval='T', solve_ivp_method='RK45', solve_ivp_kwargs=None,
                  ignore_errors=False, vectorized_jacobian=None,
-                 step_check=None):
+                 step_check=None, steps=None, schedule=None):
         """Simulate the loop: `control.input_output_response`, faster.
 
         Same arguments and the same result as
@@ -216,6 +244,14 @@ class NumpyLoop:
             and after every accepted step (as solve_ivp calls an event,
             but without its bookkeeping); it stops the run by raising.
             `systems.simulate` passes its divergence guard here.
+        steps : Steps, optional
+            The input given as steps (its one input): `inputs` are then
+            its samples, for the response; the integration takes its
+            levels, piece by piece.
+        schedule : systems.simulation.schedule.Schedule, optional
+            The run's events (jumps of `steps`, sampled blocks): the
+            integration stops at each (`hybrid`).  Without events (and
+            without `steps`), as python-control integrates.
 
         Returns
         -------
@@ -240,22 +276,35 @@ class NumpyLoop:
                                  t_eval)
         dicts = self.block_params(params)
         probe_blocks(self.loop, x0, dicts, T[0])
+        events = schedule is not None and (schedule.hybrid
+                                           or steps is not None)
         at = input_at(T, U)
+        if events:
+            at = SegmentInput(at, steps)
+            at.start(T[0])
         jac = jacobian_option(
             self.diagram, options.method, options.kwargs, T[0], x0[None],
             columns_of(self.diagram, [dicts]), vectorized_jacobian, at)
         kwargs = group_options(self._structure, options.method,
                                options.kwargs, 1, jac) if jac else \
             options.kwargs
-        fun = scalar_rhs(self.diagram, at, packed(self.diagram, dicts))
-        result = solve(fun, T[0], T[-1], x0, options._replace(kwargs=kwargs),
-                       step_check)
+        params_ = packed(self.diagram, dicts)
+        fun = scalar_rhs(self.diagram, at, params_)
+        if events:
+            result = _with_events(
+                fun, x0, options._replace(kwargs=kwargs), schedule,
+                Samples(self.diagram, schedule, at, params_, dicts), at,
+                step_check)
+        else:
+            result = solve(fun, T[0], T[-1], x0,
+                           options._replace(kwargs=kwargs), step_check)
         message = None
         if not result.success:
             message = "solve_ivp failed: " + str(result.message)
             if not ignore_errors:
                 raise SimulationError(message)
-        u = interpolate(T, U, result.t)
+        u = interpolate(T, U, result.t) if steps is None else \
+            steps.at(result.t)[None]
         (y,), self.output_modes = rebuild(self.diagram, result.t,
                                           [result.y], u, [dicts])
         return response(self.loop, result.t, result.y, u, y, params,

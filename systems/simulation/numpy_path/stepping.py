@@ -56,7 +56,7 @@ def with_step_check(step_check, events=None):
 
     solve_ivp evaluates every event at the start and once after every step
     (within a step only to locate a sign change, which this one never has),
-    so the check runs where the fast path's own stepping loop runs it.
+    so the check runs where the numpy path's own stepping loop runs it.
     """
     events = events or []
     return [_StepCheckEvent(step_check),
@@ -96,13 +96,15 @@ def solver_options(solve_ivp_method, solve_ivp_kwargs, T, t_eval):
 
 
 class Integration(NamedTuple):
-    """A solution: `success`, times `t`, states `y` (n, len(t)), and the
-    solver's `message` where it failed."""
+    """A solution: `success`, times `t`, states `y` (n, len(t)), the
+    solver's `message` where it failed, and the state where the solver
+    ended (`end`, where known)."""
 
     success: bool
     t: np.ndarray
     y: np.ndarray
     message: str
+    end: np.ndarray = None
 
 
 def integrate(fun, t0, tf, y0, t_eval, method, options, step_check=None):
@@ -143,7 +145,8 @@ def integrate(fun, t0, tf, y0, t_eval, method, options, step_check=None):
             break
     t_out = np.hstack(ts) if ts else np.empty(0)
     y_out = np.hstack(ys) if ys else np.empty((np.size(y0), 0))
-    return Integration(solver.status != 'failed', t_out, y_out, message)
+    return Integration(solver.status != 'failed', t_out, y_out, message,
+                       np.array(solver.y, dtype=float))
 
 
 def not_finite(t, y):

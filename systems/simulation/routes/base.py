@@ -21,6 +21,7 @@ from systems.simulation.diagnosis import solver_failure
 from systems.simulation.options import check_tolerances
 from systems.simulation.probe import probe_feedthrough
 from systems.simulation.routes.availability import compiled_missing
+from systems.simulation.schedule import schedule
 
 __all__ = ['Route', 'AnyMethodRoute', 'CompiledRoute', 'CompiledRunner',
            'SlowerRouteWarning', 'checked_options', 'warn_slower']
@@ -141,8 +142,10 @@ class CompiledRunner:
     """A compiled loop made ready by a route: ``run`` integrates once.
 
     A subclass gives ``run(timepts, inputs, x0, P, *, rtol, atol, bounds,
-    budget, max_step, first_step, t_eval)``, which returns a
-    `systems.simulation.compiled.loop.Run`.
+    budget, max_step, first_step, t_eval, steps, schedule)``, which
+    returns a `systems.simulation.compiled.loop.Run`: `steps` the input
+    given as steps (or None), `schedule` the run's events
+    (`systems.simulation.schedule.Schedule`, or None: none).
 
     Attributes
     ----------
@@ -155,6 +158,22 @@ class CompiledRunner:
     def packed(self, params=None):
         """The packed parameter vector of a run (`KernelLoop.packed`)."""
         return self.kernel_loop.packed(params)
+
+    def schedule(self, run):
+        """The `Schedule` of a run (a `CheckedRun`) of the loop."""
+        return schedule(self.kernel_loop.plan.diagram, run.timepts,
+                        run.steps, run.options.continued)
+
+    @staticmethod
+    def events(schedule):
+        """A schedule as the compiled driver takes it: the event times,
+        which sampled blocks run at each and at the start (uint8)."""
+        if schedule is None:
+            return (np.zeros(0), np.zeros((0, 0), np.uint8),
+                    np.zeros(0, np.uint8))
+        return (np.ascontiguousarray(schedule.times, dtype=float),
+                np.ascontiguousarray(schedule.due, dtype=np.uint8),
+                np.ascontiguousarray(schedule.start, dtype=np.uint8))
 
 
 class CompiledRoute(Route):
@@ -180,7 +199,9 @@ class CompiledRoute(Route):
         guard = run.new_guard()
         result = runner.run(run.timepts, run.v, run.x0,
                             runner.packed(params), bounds=guard.bounds,
-                            budget=guard.budget, **options)
+                            budget=guard.budget, steps=run.steps,
+                            schedule=runner.schedule(run),
+                            **options)
         return self.outcome(runner.kernel_loop, result, run, params, guard)
 
     def outcome(self, kernel_loop, result, run, params, guard):

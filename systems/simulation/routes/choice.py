@@ -140,11 +140,11 @@ def choose(loop, solve_ivp_method=None, path='auto', *, warn=True,
                 _compiled_refused(loop, error, path, owner is route, warn,
                                   errors, stacklevel)
                 skipped = []        # the loop allows no compiled route
-            elif path == 'numpy':
-                raise ValueError(f"path='numpy' does not apply to "
+            elif path == route.path:
+                raise ValueError(f"path={path!r} does not apply to "
                                  f"'{loop.name}': {error.reason}") from None
-            elif warn:
-                warnings.warn(f"fast path not applicable to '{loop.name}' "
+            elif warn and route.path == 'numpy':
+                warnings.warn(f"numpy path not applicable to '{loop.name}' "
                               f"({error.reason}); using python-control",
                               stacklevel=stacklevel)
             errors.append(error.reason)

@@ -68,16 +68,20 @@ class _Runner(CompiledRunner):
         self._functions, self._addresses = functions, addresses
 
     def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
-            max_step=0.0, first_step=0.0, t_eval=None):
+            max_step=0.0, first_step=0.0, t_eval=None, steps=None,
+            schedule=None):
         """Integrate once (`runtime.integrate`); a `compiled.loop.Run`.
 
         `inputs` is (ninputs, len(timepts)); `t_eval` (default `timepts`)
-        must start at ``timepts[0]``.
+        must start at ``timepts[0]``; `steps` and `schedule` as
+        `base.CompiledRunner.run` takes them.
         """
         from systems.simulation.compiled import runtime
-        loop, module = self.kernel_loop.loop, self.kernel_loop.module
-        T, t_eval, buffer = self.kernel_loop.buffer(
-            timepts, inputs, P, t_eval, self._addresses)
+        kernel_loop = self.kernel_loop
+        loop, module = kernel_loop.loop, kernel_loop.module
+        T, t_eval, buffer = kernel_loop.buffer(
+            timepts, inputs, P, t_eval, self._addresses, steps)
+        events, due, start = self.events(schedule)
         X = np.empty((t_eval.size, loop.nstates))
         info = np.zeros(len(runtime.INFO))
         filled = runtime.integrate(
@@ -85,7 +89,8 @@ class _Runner(CompiledRunner):
             buffer, np.ascontiguousarray(x0, dtype=float), t_eval,
             float(T[-1]), float(rtol), float(atol), float(max_step),
             float(first_step), np.asarray(bounds, dtype=float),
-            float(budget), X, info)
+            float(budget), X, info, events, due, start,
+            kernel_loop.discrete)
         return self.kernel_loop.result(t_eval[:filled], X[:filled], buffer,
                                        runtime.info_of(info))
 

@@ -84,17 +84,24 @@ class _Runner(CompiledRunner):
     locate = True
 
     def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
-            max_step=0.0, first_step=0.0, t_eval=None):
+            max_step=0.0, first_step=0.0, t_eval=None, steps=None,
+            schedule=None):
         """Integrate; a `systems.simulation.compiled.loop.Run` (see the
-        module notes for what the guard sees)."""
+        module notes for what the guard sees; a run with events, piece by
+        piece: `_pieces`)."""
         from systems.simulation.compiled import runtime
         T, t_eval, buffer = self.kernel_loop.buffer(timepts, inputs, P,
-                                                    t_eval)
+                                                    t_eval, steps=steps)
         bounds = np.asarray(bounds, dtype=float)
         solve = _Solve(self.kernel_loop.module, np.array(x0, dtype=float),
                        buffer, bounds, int(budget), t_eval[-1],
                        {'rtol': rtol, 'atol': atol, 'h0': first_step,
-                        'hmax': max_step})
+                        'hmax': max_step}, t_eval[0])
+        if (schedule is not None and schedule.hybrid) or steps is not None:
+            report = _pieces(solve, t_eval, schedule, self.events(schedule))
+            return self.kernel_loop.result(report.times, report.states,
+                                           buffer, report.info,
+                                           report.message)
         report = solve(t_eval, self.locate)
         if report.frozen_at is not None:  # made again, unfrozen, up to it
             size = int(np.searchsorted(t_eval, report.frozen_at)) + 2
@@ -120,7 +127,9 @@ class _Report(NamedTuple):
 
 class _Solve(NamedTuple):
     """One loop's odeint runs: ``solve(t_eval, locate)`` is a `_Report`
-    (`locate`: freeze at a fault, see `_Runner`)."""
+    (`locate`: freeze at a fault, see `_Runner`); a piece of a run with
+    events starts at ``t_eval[0]`` from `x0`, after `before` steps since
+    the run's start `t0` (the stall rule judges the whole run)."""
 
     module: object
     x0: np.ndarray
@@ -129,6 +138,8 @@ class _Solve(NamedTuple):
     budget: int
     tf: float
     options: dict
+    t0: float
+    before: int = 0
 
     def __call__(self, t_eval, locate=False):
         from scipy.integrate import ODEintWarning, odeint
@@ -150,7 +161,8 @@ class _Solve(NamedTuple):
                 full_output=True, mxstep=budget + 1, printmessg=False,
                 tfirst=True, **self.options)
         failed = any(issubclass(w.category, ODEintWarning) for w in caught)
-        steps = np.concatenate([[0], info['nst']]).astype(np.int64)
+        steps = np.concatenate([[0], info['nst']]).astype(np.int64) + \
+            self.before
         reached = np.concatenate([[t_eval[0]], info['tcur']])
         filled = t_eval.size
         if failed:       # rows up to the failure (garbage after it)
@@ -162,7 +174,7 @@ class _Solve(NamedTuple):
         X, steps = X[:times.size], steps[:times.size]
         status, row, state, value = runtime.STATUS['done'], None, 0, 0.0
         past = _first_past(X, self.bounds)
-        stalled = _first_stall(steps, times, self.tf, budget)
+        stalled = _first_stall(steps, times, self.t0, self.tf, budget)
         if past is not None and (stalled is None or past[0] <= stalled):
             row, state = past
             value = float(X[row, state])
@@ -186,13 +198,74 @@ class _Solve(NamedTuple):
                        fault[1] if fault[0] > 0.0 else None)
 
 
-def _first_stall(steps, times, tf, budget):
-    """Index of the first output point where the stall rule fires."""
-    span = tf - times[0]
+def _first_stall(steps, times, t0, tf, budget):
+    """Index of the first output point where the stall rule fires (steps
+    and times since the run's start `t0`)."""
+    span = tf - t0
     for k in np.flatnonzero(steps >= min(STALL_EVIDENCE, budget + 1)):
-        if stall_code(int(steps[k]), times[k] - times[0], span, budget):
+        if stall_code(int(steps[k]), times[k] - t0, span, budget):
             return int(k)
     return None
+
+
+def _pieces(solve, t_eval, schedule, events):
+    """A run with events, piece by piece (`systems.simulation.schedule`):
+    odeint from one event to the next, the event applied between two (the
+    new level, the module's ``discrete``), the guard's bounds checked
+    after it; a `_Report` of the whole run, its rows at an event's
+    instant just after it."""
+    from systems.simulation.compiled import runtime
+    times, due, start = events
+    module, buffer = solve.module, solve.buffer
+    t0, tf = float(t_eval[0]), float(t_eval[-1])
+    x = np.array(solve.x0, dtype=float)
+    buffer[runtime.PIECE] = t0
+    if start.any():
+        module.discrete(t0, x, buffer, start)
+    bounds = [t0, *times.tolist()]
+    if bounds[-1] < tf:
+        bounds.append(tf)
+    rows, states = [], []
+    steps = calls = jacobians = 0
+    for k, (ta, tb) in enumerate(zip(bounds[:-1], bounds[1:],
+                                     strict=True)):
+        fault = _first_past(x[None], solve.bounds)
+        if fault is not None:
+            info = runtime.Info(runtime.STATUS['diverged' if np.isfinite(
+                x[fault[1]]) else 'not finite'], ta, fault[1],
+                float(x[fault[1]]), steps, calls, jacobians, 0.0)
+            return _Report(np.array(rows), np.array(states).reshape(
+                len(rows), x.size), info, '')
+        buffer[runtime.PIECE] = ta
+        event = k < times.size
+        inside = t_eval[(t_eval >= ta) & ((t_eval < tb) | (
+            (t_eval == tb) & (not event)))]
+        points = np.unique(np.concatenate([[ta], inside, [tb]]))
+        piece = solve._replace(x0=x, before=steps)(points)
+        keep = np.isin(piece.times, inside)
+        rows += piece.times[keep].tolist()
+        states += piece.states[keep].tolist()
+        steps = piece.info.steps
+        calls += piece.info.rhs_calls
+        jacobians += piece.info.jacobians
+        if piece.info.status != runtime.STATUS['done'] or \
+                piece.times.size < points.size:
+            info = piece.info._replace(steps=steps, rhs_calls=calls,
+                                       jacobians=jacobians)
+            return _Report(np.array(rows), np.array(states).reshape(
+                len(rows), x.size), info, piece.message)
+        x = np.array(piece.states[-1])
+        if event:
+            buffer[runtime.PIECE] = tb
+            if due[k].any():
+                module.discrete(tb, x, buffer, due[k])
+            if tb == tf and t_eval[-1] == tf:
+                rows.append(tf)
+                states.append(x.tolist())
+    info = runtime.Info(runtime.STATUS['done'], tf, 0, 0.0, steps, calls,
+                        jacobians, 0.0)
+    return _Report(np.array(rows), np.array(states).reshape(
+        len(rows), x.size), info, '')
 
 
 #: The route (registered in `systems.simulation.routes.REGISTRY`).
