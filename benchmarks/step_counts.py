@@ -24,7 +24,7 @@ import numpy as np
 
 import blocks
 import systems
-from systems.simulation import arguments, guard
+from systems.simulation import arguments, guard, schedule
 
 #: Steps after which a recorded run is cut off (it is then stuck).
 CAP = 60_000
@@ -33,9 +33,11 @@ CAP = 60_000
 class _Recorder(guard.DivergenceGuard):
     last = None
 
-    def __init__(self, loop, t0, tf, state_bounds, step_budget=None):
-        super().__init__(loop, t0, tf, state_bounds, 10**12)
-        self.default = guard.default_step_budget(t0, tf)
+    def __init__(self, loop, t0, tf, state_bounds, step_budget=None,
+                 steps=None):
+        super().__init__(loop, t0, tf, state_bounds, 10**12, steps)
+        self.default = guard.default_step_budget(
+            t0, tf, schedule.restart_instants(loop, t0, tf, steps).size)
         self.record = []
         _Recorder.last = self
 

@@ -20,6 +20,7 @@ from .adaptive_law import adaptive_law
 from .angle_sensor import angle_sensor
 from .arm import arm
 from .current_controller import pi_current_controller
+from .discrete import Sampling, sampling
 from .feedforward_pid import feedforward_pid_controller
 from .ideal_current import ideal_current_source
 from .identity import KernelIdentityError
@@ -36,15 +37,16 @@ from .kfilters import kfilters
 from .monitor import lyapunov_monitor
 from .motor import motor
 from .naming import (
+    BlockNameError,
     ParameterCaseWarning,
     ParameterClashError,
+    check_block_names,
     check_parameter_clashes,
     leaf_blocks,
     parameter_names,
     prefixed,
 )
 from .pid import pid_position_controller
-from .discrete import Sampling, sampling
 from .protocol import Block, Declaration, SampledBlockError, declaration
 from .reference_model import reference_model
 from .sampled import Digital, is_sampled, sampled
@@ -59,7 +61,7 @@ __all__ = ['adaptive_law', 'angle_sensor', 'arm', 'ideal_current_source',
            'jitable', 'saturate', 'GAIN_3X3', 'KernelError',
            'KernelIdentityError',
            'KernelReturnError',
-           'ParameterClashError', 'ParameterCaseWarning',
-           'check_parameter_clashes', 'leaf_blocks',
+           'ParameterClashError', 'ParameterCaseWarning', 'BlockNameError',
+           'check_parameter_clashes', 'check_block_names', 'leaf_blocks',
            'parameter_names', 'prefixed', 'sampled', 'is_sampled', 'Sampling',
            'sampling', 'SampledBlockError', 'Digital']

@@ -23,8 +23,9 @@ At a sample instant every block due first gives its outputs (`outputs`:
 a law with `feedthrough` after the blocks it reads), then its next state
 (`next_state`) from the inputs as they then are.  Each law runs in Python
 (the numpy path) and gives the compiled path what it compiles (`packed`
-parameters; the generated code calls the same kernel functions).  The equations stay the block's own:
-the Euler law calls the continuous kernel, it does not copy it.
+parameters; the generated code calls the same kernel functions).  The
+equations stay the block's own: the Euler law calls the continuous
+kernel, it does not copy it.
 """
 
 import math

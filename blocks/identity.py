@@ -22,7 +22,10 @@ arguments); classes and modules by where they live (`is_user_module`): a
 user's module (the toolbox's own included: anything outside the standard
 library and the installed packages) is followed to the attributes that
 the code reads from it (its names found on the module), a user's class
-to its methods and class attributes; an installed module, class or
+to its methods and class attributes (not its layout, names and what the
+interpreter caches there: pickle's ``__slotnames__``, written when an
+instance is first pickled, changed every loop's record key after a
+process-pool sweep); an installed module, class or
 function is named with its distribution's version.
 
 Anything else (a list, a dict, an instance) cannot be hashed faithfully:
@@ -342,11 +345,19 @@ class Walk:
 #: ``Py_TPFLAGS_HEAPTYPE``: a class defined by a class statement (not C).
 _HEAP_TYPE = 1 << 9
 
+#: A class's entries that compute nothing: its layout and names, and what
+#: the interpreter writes there as it goes.  Pickling an instance the
+#: first time (cloudpickle shipping a loop to a process pool) caches
+#: ``__slotnames__`` on its class (`copyreg`), which changed every loop's
+#: record key in that process; Python 3.13 records a class statement's
+#: ``__firstlineno__`` and ``__static_attributes__``, which move with the
+#: lines around it.
 _CLASS_INTERNALS = frozenset({'__dict__', '__weakref__', '__doc__',
                               '__module__', '__qualname__', '__slots__',
                               '__annotations__', '__dataclass_fields__',
                               '__dataclass_params__', '__match_args__',
-                              '__hash__'})
+                              '__hash__', '__slotnames__', '__firstlineno__',
+                              '__static_attributes__'})
 
 
 def is_user_class(cls):

@@ -7,7 +7,11 @@ name.  The same function runs on Python floats (python-control's calls,
 through the thin wrappers `Block` makes), broadcasts over arrays of
 signals (a time or variant axis) and compiles with numba (the compiled
 path).  It may call numpy's elementwise functions (``np.sin``, ...),
-arithmetic, and helpers marked with `jitable`; nothing else.
+arithmetic, and helpers marked with `jitable`; nothing else.  ``math``'s
+functions take one Python number: the compiled path (numba) and
+python-control's route run them, the numpy path, which calls a kernel on
+arrays, refuses such a kernel before any step
+(`systems.errors.ScalarKernelError`, naming the block and the call).
 """
 
 from collections.abc import Callable, Mapping

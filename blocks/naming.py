@@ -8,7 +8,10 @@ therefore silently run with the same value.  `check_parameter_clashes`
 refuses such a pair unless both blocks declare the name shared (`Block`'s
 ``shared``: the same quantity on purpose, such as the observer gains
 ``k1, k2`` of the filters and the adaptive law), and then requires equal
-values; `prefixed` renames a block's parameters so that they cannot clash.
+values; `prefixed` renames a block's parameters so that they cannot clash
+(the way out each refusal names: prefix your own block).  Two blocks of
+one interconnect with the same name are refused first
+(`check_block_names`): python-control tells blocks apart by name.
 """
 
 import warnings
@@ -18,13 +21,28 @@ import numpy as np
 
 from .protocol import Block, declaration
 
-__all__ = ['ParameterClashError', 'ParameterCaseWarning',
-           'check_parameter_clashes', 'leaf_blocks', 'parameter_names',
-           'own_params', 'prefixed']
+__all__ = ['ParameterClashError', 'ParameterCaseWarning', 'BlockNameError',
+           'check_parameter_clashes', 'check_block_names', 'leaf_blocks',
+           'parameter_names', 'own_params', 'prefixed']
+
+
+def _way_out(names, fixed):
+    """How to rename: prefix the user's own block (the one of `names` not
+    in `fixed`, the blocks the loop builders make), the one the user can
+    change."""
+    own = [name for name in names if name not in fixed]
+    which = (f"your own block '{own[0]}'" if len(own) == 1 and fixed
+             else "your own block of the two")
+    return (f"prefix the parameters of {which}: blocks.prefixed("
+            "your_block, 'my_') renames them 'my_<name>', the names params= "
+            "then addresses")
 
 
 class ParameterClashError(ValueError):
     """Two blocks of a loop have a parameter of the same name.
+
+    The message names both and the way out: prefix the parameters of your
+    own block (`prefixed`), or declare the name shared.
 
     Attributes
     ----------
@@ -34,15 +52,20 @@ class ParameterClashError(ValueError):
         The names of the two blocks.
     """
 
-    def __init__(self, parameter, first, second, detail):
+    def __init__(self, parameter, first, second, detail, fixed=()):
         self.parameter, self.blocks = parameter, (first, second)
+        self.detail, self.fixed = detail, tuple(fixed)
         super().__init__(
             f"parameter {parameter!r} is in both block '{first}' and block "
             f"'{second}' {detail}; python-control keeps one value for both "
-            f"(its parameters share one namespace). Rename one, e.g. "
-            f"blocks.prefixed(block, '{second}_'), or, if they are the same "
-            "quantity on purpose, declare it shared in both "
+            f"(its parameters share one namespace). To tell them apart, "
+            f"{_way_out(self.blocks, self.fixed)}; or, if they are the "
+            "same quantity on purpose, declare it shared in both "
             "(blocks.Block(..., shared=[...])) with equal values")
+
+    def __reduce__(self):           # pickled back from worker processes
+        return type(self), (self.parameter, *self.blocks, self.detail,
+                            self.fixed)
 
 
 class ParameterCaseWarning(UserWarning):
@@ -61,15 +84,79 @@ class ParameterCaseWarning(UserWarning):
         The block that holds each, in the same order.
     """
 
-    def __init__(self, parameters, blocks):
+    def __init__(self, parameters, blocks, fixed=()):
         self.parameters, self.blocks = tuple(parameters), tuple(blocks)
+        self.fixed = tuple(fixed)
         held = ', '.join(f"{name!r} (block '{block}')"
                          for name, block in zip(parameters, blocks,
                                                 strict=True))
         super().__init__(
             f"parameters {held} differ only in case: an override meant for "
             f"one and typed with the other's case retunes the wrong block; "
-            f"rename one, e.g. blocks.prefixed(block, '{blocks[0]}_')")
+            f"to tell them apart, {_way_out(self.blocks, self.fixed)}")
+
+    def __reduce__(self):
+        return type(self), (self.parameters, self.blocks, self.fixed)
+
+
+class BlockNameError(ValueError):
+    """Two blocks of one interconnect with the same name (or one block
+    given twice): python-control tells a loop's blocks apart by name.
+
+    Attributes
+    ----------
+    name : str
+        The name.
+    count : int
+        How many blocks have it.
+    """
+
+    def __init__(self, name, count, same):
+        self.name, self.count, self.same = name, count, same
+        if same:
+            message = (f"block '{name}' is given {count} times (the same "
+                       "system): give it once")
+        else:
+            message = (
+                f"{count} blocks are named '{name}': python-control tells "
+                f"a loop's blocks apart by name (their signals are "
+                f"'{name}.<signal>'), so give each a name of its own, e.g. "
+                f"blocks.Block(..., name='{name}_2'), ct.ss(..., "
+                f"name='{name}_2') or block.copy(name='{name}_2')")
+        super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (self.name, self.count, self.same)
+
+
+def check_block_names(systems):
+    """Refuse two blocks of the same name in one interconnect.
+
+    Parameters
+    ----------
+    systems : InterconnectedSystem or sequence of systems
+        A loop or the blocks about to be interconnected; nested
+        interconnects are checked each on its own (a name is a block's
+        within its interconnect).
+
+    Raises
+    ------
+    BlockNameError
+        Naming the name once, and the way out.
+    """
+    if isinstance(systems, ct.InterconnectedSystem):
+        systems = systems.syslist
+    systems = list(systems)
+    named = {}
+    for sys in systems:
+        named.setdefault(sys.name, []).append(sys)
+    for name, found in named.items():
+        if len(found) > 1:
+            raise BlockNameError(name, len(found), all(
+                sys is found[0] for sys in found))
+    for sys in systems:
+        if isinstance(sys, ct.InterconnectedSystem):
+            check_block_names(sys)
 
 
 def leaf_blocks(systems):
@@ -113,7 +200,7 @@ def _equal(a, b):
         return a == b
 
 
-def check_parameter_clashes(systems):
+def check_parameter_clashes(systems, fixed=()):
     """Refuse a parameter name that two blocks have but do not share.
 
     Parameters
@@ -121,9 +208,16 @@ def check_parameter_clashes(systems):
     systems : InterconnectedSystem or sequence of systems
         A loop (its blocks are checked, nested interconnects opened up) or
         the blocks about to be interconnected.
+    fixed : iterable of str, optional
+        Names of the blocks whose parameters the user does not name (the
+        plant and reference model that the loop builders make): a clash's
+        hint then says to prefix the other block, the user's own.
 
     Raises
     ------
+    BlockNameError
+        For two blocks of one interconnect with the same name
+        (`check_block_names`), named once.
     ParameterClashError
         Naming the parameter and both blocks, when two blocks have a
         parameter of the same name that not both declare shared, or that
@@ -137,6 +231,8 @@ def check_parameter_clashes(systems):
     """
     if isinstance(systems, ct.InterconnectedSystem):
         systems = systems.syslist
+    check_block_names(systems)
+    fixed = frozenset(fixed)
     holders = {}
     for sys in leaf_blocks(systems):
         for name in own_params(sys):
@@ -150,16 +246,17 @@ def check_parameter_clashes(systems):
                             if name not in declaration(b).shared]
                 raise ParameterClashError(
                     name, first.name, other.name,
-                    f"and not declared shared by {' and '.join(unshared)}")
+                    f"and not declared shared by {' and '.join(unshared)}",
+                    fixed)
             if not _equal(first.params[name], other.params[name]):
                 raise ParameterClashError(
                     name, first.name, other.name,
                     f"with different values ({first.params[name]!r} and "
-                    f"{other.params[name]!r}), though shared")
-    _warn_case(holders)
+                    f"{other.params[name]!r}), though shared", fixed)
+    _warn_case(holders, fixed)
 
 
-def _warn_case(holders):
+def _warn_case(holders, fixed):
     """`ParameterCaseWarning` for names that differ only in case."""
     spellings = {}
     for name in holders:
@@ -168,7 +265,7 @@ def _warn_case(holders):
         if len(names) > 1:
             names = sorted(names)
             warnings.warn(ParameterCaseWarning(
-                names, [holders[name][0].name for name in names]),
+                names, [holders[name][0].name for name in names], fixed),
                 stacklevel=3)
 
 

@@ -43,7 +43,9 @@ class Digital(NamedTuple):
         Offset of the first sample [s].
     delay : bool
         A computation delay of one period on the controller's command
-        (the block that outputs it; the others run within the sample).
+        only: the loop builders add a block that applies at each sample
+        the command computed at the one before (the controller's other
+        outputs go on within the sample).
     """
 
     period: float
@@ -171,7 +173,8 @@ def sampled(block, period=None, *, method=None, phase=0.0, delay=False,
     phase : float, optional
         Offset of the first sample [s], in ``[0, period)``.
     delay : bool, optional
-        A computation delay of one period.
+        A computation delay of one period on every output of the block:
+        the outputs computed at a sample are applied at the next one.
     name : str, optional
         The sampled block's name (the block's own by default).
 

@@ -8,23 +8,28 @@ a block's kernel), and the errors of sweeps and their stores.
 
 Every error keeps its attributes through pickling (a sweep's worker
 process hands its failures back to the caller): `_Attributes` rebuilds
-an error from its arguments and attributes, not by calling its
-constructor again.
+an error from its arguments and attributes (`restore`), not by calling
+its constructor again.
 """
 
 import difflib
+from typing import NamedTuple
 
 import blocks
 
 __all__ = ['UnknownNameError', 'SimulationError', 'DivergenceError',
            'AlgebraicLoopError', 'FeedthroughError', 'SignalError',
            'RouteNotApplicableError', 'KernelCompileError',
-           'KernelReturnCompileError', 'IncompleteSweepError',
+           'KernelReturnCompileError', 'ScalarKernelError',
+           'IncompleteSweepError', 'StoppedSweep',
            'MeasureError', 'StoreError', 'FingerprintError',
-           'closest_names']
+           'closest_names', 'restore']
 
 
-def _restore(cls, args, state):
+def restore(cls, args, state):
+    """An exception of class `cls` with `args` and attributes `state`,
+    made without calling its constructor (which may take other
+    arguments): the error as it was, unpickled."""
     error = cls.__new__(cls, *args)
     error.args = args
     error.__dict__.update(state)
@@ -35,24 +40,31 @@ class _Attributes:
     """Pickles an exception with its attributes (see the module notes)."""
 
     def __reduce__(self):
-        return _restore, (type(self), self.args, dict(self.__dict__))
+        return restore, (type(self), self.args, dict(self.__dict__))
 
 
 def closest_names(name, valid, count=3):
     """The valid names closest to `name`, best first (possibly none).
 
     A name with the same words in another order (``kp_pid`` for
-    ``pid_kp``) comes first, then `difflib`'s closest matches, letter case
-    ignored.
+    ``pid_kp``) comes first, then `difflib`'s closest matches in their
+    letter case (``Kp`` for ``Kpp``, where a loop has both ``Kp`` and
+    ``kp``), then its closest matches with letter case ignored (``LSODA``
+    for ``lsoda``).
     """
-    valid = sorted(valid)
-    words = sorted(str(name).lower().split('_'))
-    reordered = [v for v in valid if v != name
+    valid = sorted(set(valid))
+    text = str(name)
+    words = sorted(text.lower().split('_'))
+    reordered = [v for v in valid if v != text
                  and sorted(v.lower().split('_')) == words]
-    lowered = {v.lower(): v for v in valid}
-    similar = [lowered[v] for v in difflib.get_close_matches(
-        str(name).lower(), list(lowered), n=count, cutoff=0.6)]
-    return list(dict.fromkeys(reordered + similar))[:count]
+    same_case = difflib.get_close_matches(text, valid, n=count, cutoff=0.6)
+    lowered = {}
+    for v in valid:
+        lowered.setdefault(v.lower(), []).append(v)
+    any_case = [v for low in difflib.get_close_matches(
+        text.lower(), list(lowered), n=count, cutoff=0.6)
+        for v in lowered[low]]
+    return list(dict.fromkeys(reordered + same_case + any_case))[:count]
 
 
 class UnknownNameError(_Attributes, KeyError):
@@ -227,10 +239,47 @@ class KernelReturnCompileError(KernelCompileError, blocks.KernelReturnError):
     others `blocks.KernelReturnError` is raised (this error is both)."""
 
 
-class IncompleteSweepError(RuntimeError):
-    """A sweep stopped before all its runs finished; none finished is lost.
+class ScalarKernelError(blocks.KernelError):
+    """A block's kernel calls a function of one Python number (``math``'s),
+    which the numpy path cannot run: it evaluates kernels on arrays (a
+    solution's time points, a batch's variants, a Jacobian's columns).
 
-    The error that stopped it is its ``__cause__``.
+    Raised when the numpy path is built for the loop, before any step,
+    naming the block, the kernel function and what it calls
+    (`systems.simulation.numpy_path.scalar_calls`).  The compiled path
+    (numba compiles ``math``) and python-control's route (which calls a
+    kernel on floats) run such a kernel; numpy's functions (``np.sin``)
+    run on every path.
+
+    Attributes
+    ----------
+    block, function, reason, remedy : str
+        As `blocks.KernelError`.
+    calls : tuple of str
+        What it calls, e.g. ``('math.sin',)``.
+    """
+
+    def __init__(self, block, function, calls):
+        self.calls = tuple(calls)
+        numpy = ', '.join(f"np.{c.rpartition('.')[2]}" for c in self.calls)
+        super().__init__(
+            block, function,
+            f"calls {', '.join(self.calls)}, which takes one Python number, "
+            "not the arrays the numpy path evaluates kernels on",
+            f"use numpy's {numpy} (it runs on every path), or keep it and "
+            "simulate on the compiled path or python-control's "
+            "(path='compiled' or path='python-control'), which run it")
+
+    def __reduce__(self):
+        return type(self), (self.block, self.function, self.calls)
+
+
+class StoppedSweep(NamedTuple):
+    """What a sweep had done when an error raised in a run stopped it.
+
+    `systems.sweep` raises the error of a run (a simulation's error that
+    is no result, a measure's error) as it is, its own type and message,
+    with this as its ``stopped_sweep`` attribute and the same in a note.
 
     Attributes
     ----------
@@ -238,15 +287,47 @@ class IncompleteSweepError(RuntimeError):
         Runs finished (stored, with a store) and runs of the sweep.
     records : list of dict
         The finished runs' records, in the sweep's order.
-    remote_traceback : str
-        Where a run raised (in a worker, say): the traceback there.
+    loop : str
+        The loop of the run that raised.
+    index : int
+        Its variant.
+    where : str
+        Where the finished runs are, and how to resume.
+    remote_traceback : str or None
+        The traceback where it raised, in a worker (None: here, in the
+        error's own traceback).
+    """
+
+    finished: int
+    total: int
+    records: list
+    loop: str
+    index: int
+    where: str
+    remote_traceback: str = None
+
+
+class IncompleteSweepError(_Attributes, RuntimeError):
+    """A sweep stopped before all its runs finished; none finished is lost.
+
+    The sweep's own verdict: its executor failed (a killed pool worker, a
+    failing submit) or its store could not be written, the error that
+    stopped it its ``__cause__``.  An error a run raised (a block's bug,
+    the measure's) is raised as itself, with a `StoppedSweep`.
+
+    Attributes
+    ----------
+    finished, total : int
+        Runs finished (stored, with a store) and runs of the sweep.
+    records : list of dict
+        The finished runs' records, in the sweep's order.
     close_error : Exception or None
         The store's failure to close after the sweep stopped (a full
         disk, say), also in the error's notes; this error is raised all
         the same.
     """
 
-    remote_traceback = close_error = None
+    close_error = None
 
     def __init__(self, message, finished, total, records):
         super().__init__(message)
@@ -254,12 +335,12 @@ class IncompleteSweepError(RuntimeError):
 
 
 class MeasureError(IncompleteSweepError):
-    """The measure raised, or gave a value a store cannot hold.
+    """The measure gave a value a store cannot hold.
 
     Nothing is stored for that run.  Attributes as `IncompleteSweepError`,
     and ``measure`` (its qualified name), ``loop`` and ``index`` (the
-    run), ``value`` (what it returned; None if it raised: then its
-    traceback is ``remote_traceback``).
+    run), ``value`` (what it returned).  A measure that raises stops the
+    sweep with its own error (`StoppedSweep`).
     """
 
 

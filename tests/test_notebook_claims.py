@@ -136,7 +136,8 @@ def disagreements(notebook):
 #: The notebooks whose prose follows the convention (a notebook added
 #: later joins this list once its computed numbers carry markers).
 CLAIMED = ('01_paper_reproduction.ipynb', '02_adaptive_vs_pid.ipynb',
-           '03_inside_the_design.ipynb', '04_robustness.ipynb')
+           '03_inside_the_design.ipynb', '04_robustness.ipynb',
+           '06_going_digital.ipynb')
 
 
 @pytest.mark.parametrize('name', CLAIMED)

@@ -74,7 +74,9 @@ def toolbox_names():
                                  duration=1.0, seed=0)
     for loop in (systems.adaptive_loop(sensor=sensor), systems.pid_loop(),
                  systems.adaptive_loop(ideal_current=True),
-                 systems.feedforward_pid_loop()):
+                 systems.feedforward_pid_loop(),
+                 systems.adaptive_loop(digital=blocks.Digital(1e-3,
+                                                              delay=True))):
         names |= set(loop.input_labels) | set(loop.output_labels)
         names |= set(loop.state_labels) | blocks.parameter_names(loop)
         for block in loop.syslist:
@@ -178,4 +180,5 @@ def test_the_notebooks_are_all_there():
     assert [p.name for p in NOTEBOOKS] == [
         '01_paper_reproduction.ipynb', '02_adaptive_vs_pid.ipynb',
         '03_inside_the_design.ipynb', '04_robustness.ipynb',
-        '05_requirements_and_the_worst_plant.ipynb']
+        '05_requirements_and_the_worst_plant.ipynb',
+        '06_going_digital.ipynb']

@@ -327,13 +327,56 @@ def test_a_delay_holds_the_command_one_period_longer(route):
     loop = systems.pid_loop(digital=blocks.Digital(0.001, delay=True))
     t, v = systems.setpoint_steps([1.0], 0.05, dt=0.001)
     late = systems.simulate(loop, t, v, **route)
-    held, waiting = (late.states[loop.state_labels.index(f'pid_i_ref_{s}')]
-                     for s in ('held', 'next'))
+    held, waiting = (late.states[loop.state_labels.index(
+        f'computation_delay_i_ref_{s}')] for s in ('held', 'next'))
+    computed = late.states[loop.state_labels.index(
+        'pid_i_ref_computed_held')]
     # The command computed at a sample is applied at the next one: the
     # delay is on the command only (the reference runs in the sample).
     assert held[0] == 0.0 and np.any(waiting != 0)
+    np.testing.assert_array_equal(waiting, computed)
     np.testing.assert_array_equal(held[1:], waiting[:-1])
     np.testing.assert_array_equal(late.outputs['i_ref'], held)
+
+
+def test_a_delayed_pid_is_the_pid_block_sampled_with_a_delay():
+    """The PID's only output is its command: delaying the command is
+    delaying the block (``blocks.sampled(pid, delay=True)``)."""
+    period = 0.001
+    t, v = systems.setpoint_steps([1.0, 0.0], 0.1, dt=0.001)
+    built = systems.pid_loop(digital=blocks.Digital(period, delay=True))
+    p = dict(systems.pid_gains())
+    by_hand = systems.closed_loop(
+        blocks.sampled(blocks.pid_position_controller(**p), period,
+                       delay=True),
+        digital=period, name='by_hand')
+    a, b = (systems.simulate(loop, t, v, path='numpy',
+                             solve_ivp_kwargs=TIGHT)
+            for loop in (built, by_hand))
+    np.testing.assert_allclose(a.outputs['theta'], b.outputs['theta'],
+                               rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(a.outputs['i_ref'], b.outputs['i_ref'])
+
+
+def test_a_delayed_adaptive_law_corrects_its_filters_within_the_sample():
+    """Only the command waits a period: the law's filter corrections n1,
+    n2 and its estimates reach the filters within the sample, as in a
+    program that applies its command at the next tick."""
+    loop = systems.adaptive_loop(
+        monitor=False, digital=blocks.Digital(0.001, delay=True))
+    names = [b.name for b in loop.syslist]
+    assert 'computation_delay' in names
+    law = loop.syslist[names.index('adaptive_law')]
+    assert 'i_ref_computed' in law.output_labels
+    assert not [s for s in law.state_labels if s.endswith('_next')]
+    delay = loop.syslist[names.index('computation_delay')]
+    assert (delay.input_labels, delay.output_labels) == (
+        ['i_ref_computed'], ['i_ref'])
+    t, v = systems.setpoint_steps([1.0], 0.05, dt=0.001)
+    r = systems.simulate(loop, t, v, path='numpy')
+    computed = r.states[loop.state_labels.index(
+        'adaptive_law_i_ref_computed_held')]
+    np.testing.assert_array_equal(r.outputs['i_ref'][1:], computed[:-1])
 
 
 # -- the digital adaptive loop approaches the continuous one -----------------
@@ -381,6 +424,24 @@ def test_a_step_margin_does_not_depend_on_the_spacing(route):
         margins.append(peak('u', 24.0).margin(resp))
     print(dict(zip(spacings, margins, strict=True)))
     assert np.ptp(margins) < 1e-4, margins
+
+
+def test_a_verdict_sees_a_delayed_spike_whatever_the_spacing():
+    """A delayed command jumps at a sample instant, not at the set-point's
+    jump: verify's grid holds every sample instant, so the verdict is the
+    one of a 10 us grid at 10, 5 and 1 ms spacing.  (On the 0.5 ms grid
+    alone the spike was missed: +3.64 V, a pass, for a -1.68 V fail.)"""
+    loop = systems.adaptive_loop(
+        monitor=False, digital=blocks.Digital(0.0007, delay=True))
+    fine = systems.simulate(loop, *systems.setpoint_steps(
+        [1.0, 0.0], 1.0, dt=1e-5))
+    truth = 24 - np.max(np.abs(fine.outputs['u']))
+    assert truth < 0
+    for dt in (0.01, 0.005, 0.001):
+        t, v = systems.setpoint_steps([1.0, 0.0], 1.0, dt=dt)
+        report = systems.verify({'adaptive': loop}, [{}], t, v,
+                                {'volts': systems.requirements.peak('u', 24)})
+        assert report.margins[0, 0, 0] == pytest.approx(truth, abs=1e-6), dt
 
 
 def test_a_jump_instant_reports_the_value_after_the_jump():
@@ -438,6 +499,34 @@ def test_the_step_budget_counts_the_steps_of_every_piece(route):
                        ) as info:
         systems.simulate(loop, t, v, step_budget=300, **route)
     assert info.value.time < 0.5     # 300 steps: fewer than the samples
+
+
+@pytest.mark.parametrize('make', [systems.adaptive_loop, systems.pid_loop])
+def test_a_fast_sampled_run_is_no_stall(make):
+    """Each sample restarts the solver (a few steps at order 1): the
+    default budget allows for every stop, so a healthy loop sampled at
+    10 kHz completes, where the continuous pace alone stops it early."""
+    from systems.simulation import guard
+    from systems.simulation.schedule import restart_instants
+    loop = make(digital=1e-4)
+    t, v = systems.setpoint_steps([1.0, 0.5], 0.25)
+    stops = restart_instants(loop, t[0], t[-1], v)
+    assert stops.size == 5000       # the samples; the jump is one of them
+    response = systems.simulate(loop, t, v)
+    assert np.isfinite(response.outputs).all()
+    with pytest.raises(systems.DivergenceError, match='stalled'):
+        systems.simulate(loop, t, v,
+                         step_budget=guard.default_step_budget(t[0], t[-1]))
+
+
+def test_a_stuck_digital_run_still_stalls():
+    """The allowance per sample does not hide a loop whose steps have
+    collapsed (a current loop's Ti near zero, sampled at 1 kHz)."""
+    t, v = systems.setpoint_steps([1.0], 5.0)
+    with pytest.raises(systems.DivergenceError, match='stalled') as info:
+        systems.simulate(systems.pid_loop(digital=0.001), t, v,
+                         params={'Ti': 1e-7})
+    assert info.value.time < 0.5
 
 
 def test_record_keys_cover_the_period_method_and_delay():

@@ -21,8 +21,6 @@ import pytest
 import systems
 import systems.sweeps.store
 from systems import (
-    IncompleteSweepError,
-    MeasureError,
     StoreError,
     load_records,
     sweep,
@@ -225,8 +223,8 @@ def _fails_second(resp):
 def test_a_failure_to_close_is_attached_to_the_sweeps_error(tmp_path,
                                                             monkeypatch):
     """The disk fills: the store cannot be closed after a sweep stopped.
-    The sweep's error (saying what finished, and where) is raised, the
-    close's failure attached to it."""
+    The error that stopped it (the measure's, saying what finished, and
+    where) is raised, the close's failure attached to it."""
     close = Store.close
 
     def full_disk(self):
@@ -236,12 +234,14 @@ def test_a_failure_to_close_is_attached_to_the_sweeps_error(tmp_path,
     monkeypatch.setattr(Store, 'close', full_disk)
     _fails_second.calls = 0
     path = tmp_path / 'study.db'
-    with pytest.raises(IncompleteSweepError) as info:
+    with pytest.raises(ArithmeticError, match='fails on the second') as \
+            info:
         sweep(PID, KP, TIMEPTS, V, progress=False, store=path,
               measure=_fails_second, batch_size=1)
-    error = info.value
-    assert isinstance(error, MeasureError) and error.finished == 1
-    assert str(path) in str(error)
+    error = info.value              # the measure's own error, as it is
+    assert type(error) is ArithmeticError
+    assert error.stopped_sweep.finished == 1
+    assert str(path) in error.stopped_sweep.where
     assert isinstance(error.close_error, sqlite3.OperationalError)
     assert any('disk I/O error' in note and str(path) in note
                for note in error.__notes__)

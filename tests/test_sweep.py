@@ -94,15 +94,17 @@ def test_an_error_that_is_no_simulation_result_stops_the_sweep():
     fragile = ct.nlsys(None, _fragile_output, inputs=['yr', 'theta'],
                        outputs=['i_ref'], params={'fragile': 0.0},
                        name='fragile')
-    with pytest.raises(IncompleteSweepError, match="ArithmeticError") as info:
+    with pytest.raises(ArithmeticError, match="gave up") as info:
         sweep({'fragile': systems.closed_loop(fragile)},
               [{}, {'fragile': 1.0}, {'kp': 30.0}], TIMEPTS, V,
               progress=False, batch_size=1)
-    error = info.value
-    assert "loop 'fragile', variant 1" in str(error)
-    assert isinstance(error.__cause__, ArithmeticError)
-    assert [r['index'] for r in error.records] == [0]   # nothing for 1
-    assert (error.finished, error.total) == (1, 3)
+    error, stopped = info.value, info.value.stopped_sweep  # itself
+    assert type(error) is ArithmeticError
+    assert any("loop 'fragile', variant 1" in note
+               for note in error.__notes__)
+    assert (stopped.loop, stopped.index) == ('fragile', 1)
+    assert [r['index'] for r in stopped.records] == [0]   # nothing for 1
+    assert (stopped.finished, stopped.total) == (1, 3)
 
 
 def test_unknown_names_are_refused_before_any_run():
@@ -162,16 +164,15 @@ def test_a_failing_measure_is_named_and_its_run_not_stored(tmp_path):
         return {}
 
     path = tmp_path / 'study.db'
-    with pytest.raises(MeasureError, match='fussy raised ZeroDivision') as \
-            info:
+    with pytest.raises(ZeroDivisionError, match='my bug') as info:
         sweep(PID, KP[:4], TIMEPTS, V, progress=False, measure=fussy,
               store=path, batch_size=1)
-    error = info.value
-    assert (error.loop, error.index, error.value) == ('pid', 2, None)
-    assert 'my bug' in str(error) and 'variant 2' in str(error)
-    assert isinstance(error.__cause__, ZeroDivisionError)
+    error, stopped = info.value, info.value.stopped_sweep  # itself
+    assert (stopped.loop, stopped.index) == ('pid', 2)
+    assert any('fussy raised it' in note and 'variant 2' in note
+               for note in error.__notes__)
     assert [r['index'] for r in load_records(path)] == [0, 1]
-    assert error.finished == 2
+    assert stopped.finished == 2
 
 
 def test_an_unstorable_measure_value_is_named_after_the_first_run(tmp_path):

@@ -46,6 +46,8 @@ CASES = {
     'current_loop_explorer': ((5.0, 2.0), 'kp = 2 V/A'),
     'drive_limit_explorer': ((40.0, 30.0), 'u_max = 30 V'),
     'sensor_noise_explorer': ((0.0, 0.006), 'noise_std = 0.006 rad'),
+    'sample_period_explorer': ((5.0, 2.0), 'T = 2 ms (500 Hz)'),
+    'computation_delay_explorer': ((1.0, 0.0), 'PID, no delay: IAE'),
 }
 
 
@@ -124,6 +126,39 @@ def test_interact_gives_a_slider_or_the_figure(monkeypatch):
     plt.close('all')
 
 
+def test_a_failed_update_leaves_the_figure_as_it_was():
+    """A payload the adaptive loop cannot hold diverges after the PID's
+    line was redrawn: the update raises, and every line, title and limit
+    is as it was (before, one line of two was redrawn under the old
+    title)."""
+    explorer = widgets.payload_explorer()
+    before, words, png = ydata(explorer), titles(explorer), explorer.png
+    limits = [(ax.get_xlim(), ax.get_ylim()) for ax in explorer.figure.axes]
+    with pytest.raises(widgets.base.SimulationError, match='diverged'):
+        explorer.update(1e6)
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in
+               zip(before, ydata(explorer), strict=True))
+    assert titles(explorer) == words
+    assert [(ax.get_xlim(), ax.get_ylim())
+            for ax in explorer.figure.axes] == limits
+    assert (explorer.value, explorer.png) == (1.0, png)
+    plt.close(explorer.figure)
+
+
+def test_interact_shows_a_failed_update_under_the_figure():
+    ipywidgets = pytest.importorskip('ipywidgets')
+    explorer = widgets.payload_explorer()
+    box = widgets.interact(explorer)
+    assert isinstance(box, ipywidgets.VBox)
+    slider, out = box.children
+    slider.max = 1e6
+    slider.value = 1e6
+    assert explorer.value == 1.0          # the figure as it was
+    shown = ' '.join(str(item.get('text', '')) for item in out.outputs)
+    assert 'DivergenceError' in shown and 'payload x' in shown
+    plt.close('all')
+
+
 @pytest.mark.parametrize('step, decimals', [(0.001, 3), (0.25, 2), (0.5, 1),
                                             (2.0, 0), (10.0, 0), (1e-4, 4)])
 def test_readout_format_has_the_decimals_of_the_step(step, decimals):
@@ -167,4 +202,65 @@ def test_noise_spread_is_measured_after_the_move_settled():
     # 0.002 rad the spread is the noise's, tenths of an ampere.
     assert spreads[0.0] == [0.0, 0.0]
     assert min(spreads[0.002]) > 0.1
+    plt.close(explorer.figure)
+
+
+def lines_of(ax):
+    """The lines of an axes that hold data: label -> (x, y)."""
+    return {line.get_label(): (np.asarray(line.get_xdata(), dtype=float),
+                               np.asarray(line.get_ydata(), dtype=float))
+            for line in ax.get_lines()}
+
+
+def test_a_faster_sample_approaches_the_continuous_loop():
+    explorer = widgets.sample_period_explorer()
+    adaptive = explorer.figure.axes[0]
+    gaps = {}
+    for period_ms in (4.0, 1.0):
+        explorer.update(period_ms)
+        lines = lines_of(adaptive)
+        continuous, digital = lines['continuous'][1], lines['digital'][1]
+        gaps[period_ms] = np.max(np.abs(digital - continuous))
+        assert f'T = {period_ms:g} ms' in adaptive.get_title()
+    # Forward Euler is first order: a quarter of the period, about a
+    # quarter of the distance to the continuous loop.
+    assert gaps[1.0] < 0.5 * gaps[4.0]
+    plt.close(explorer.figure)
+
+
+def test_a_diverging_digital_loop_is_named_and_its_lines_emptied():
+    explorer = widgets.sample_period_explorer()
+    adaptive, pid, voltage = explorer.figure.axes
+    explorer.update(10.0)        # forward Euler of the PID's filter: > 4 ms
+    assert 'PID, T = 10 ms (100 Hz): diverged at t = ' in pid.get_title()
+    assert 'PID diverged' in voltage.get_title()
+    assert lines_of(pid)['digital'][1].size == 0
+    assert lines_of(pid)['continuous'][1].size > 0     # still shown
+    assert lines_of(voltage)['PID, digital'][1].size == 0
+    # The other loop is drawn as usual, and the figure rendered.
+    assert 'adaptive, T = 10 ms (100 Hz): IAE' in adaptive.get_title()
+    assert np.all(np.isfinite(lines_of(adaptive)['digital'][1]))
+    assert explorer.png.startswith(b'\x89PNG')
+    # Back to a period where it runs: its lines come back.
+    explorer.update(1.0)
+    assert 'diverged' not in pid.get_title()
+    assert lines_of(pid)['digital'][1].size > 0
+    plt.close(explorer.figure)
+
+
+def test_one_period_of_delay_tips_the_pid_over_at_4_ms():
+    explorer = widgets.computation_delay_explorer(period=0.004)
+    spec = explorer.slider
+    assert (spec.min, spec.max, spec.step, spec.value) == (0, 1, 1, 0)
+    adaptive, pid, _ = explorer.figure.axes
+    # Without delay the solid lines are the dashed ones.
+    for ax in (adaptive, pid):
+        lines = lines_of(ax)
+        np.testing.assert_array_equal(lines['no delay'][1],
+                                      lines["the slider's delay"][1])
+    explorer.update(1.0)
+    assert 'PID, one period of delay: diverged at t = ' in pid.get_title()
+    assert 'adaptive, one period of delay: IAE' in adaptive.get_title()
+    assert 'Computation delay at T = 4 ms' in explorer.figure.texts[0] \
+        .get_text()
     plt.close(explorer.figure)

@@ -99,6 +99,9 @@ def test_box_variants_mix_factors_and_parameters():
     assert variant['kp'] == 30.0
     assert variant['a2'] == systems.physical_variant(payload=2.0)['a2']
     assert variant.label == 'payload x2, kp=30'
+    # Every searched value is named, a factor at 1 too.
+    assert box_variant({'payload': 1.0, 'kp': 30.0}).label == \
+        'payload x1, kp=30'
 
 
 def test_bad_arguments_are_refused_before_any_run(loop):
@@ -117,13 +120,17 @@ def test_bad_arguments_are_refused_before_any_run(loop):
                            method='random')
 
 
-def test_a_budget_smaller_than_the_grid_is_kept(loop):
-    # Payload alone: of the grid's first six variants, the two at nominal
-    # friction lie in the box; the budget's other three runs fill in.
+def test_a_grid_within_the_budget_starts_the_search(loop):
+    # Payload alone: the grid's three variants are the first runs, as
+    # given; the budget's other two fill in.
+    grid = systems.physical_grid(payload=[0, 2, 3])
     result = systems.worst_case(loop, LIMIT, {'payload': (0, 3)}, T, V,
-                                budget=5, grid=study_grid()[:6],
-                                resolution=None)
+                                budget=5, grid=grid, resolution=None)
     assert result.evaluations == 5
-    levels = sorted({v.factors['payload'] for v in study_grid()[:6]
-                     if v.factors.get('friction') == 1})
-    assert list(result.points[:len(levels), 0]) == levels
+    assert list(result.points[:3, 0]) == [0, 2, 3]
+    assert result.grid_margin == min(result.history[:3])
+    # A grid larger than the budget is refused, not cut to the budget's
+    # first variants (it used to be).
+    with pytest.raises(ValueError, match='more than budget=5'):
+        systems.worst_case(loop, LIMIT, {'payload': (0, 3)}, T, V,
+                           budget=5, grid=study_grid()[:6])

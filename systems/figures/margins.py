@@ -3,6 +3,7 @@
 import numpy as np
 
 from systems.errors import UnknownNameError
+from systems.loops.variations import FACTORS
 
 __all__ = ['margin_heatmap', 'factor_table']
 
@@ -10,29 +11,37 @@ __all__ = ['margin_heatmap', 'factor_table']
 def factor_table(report, requirement, x, y):
     """The margins of each loop on the ``x`` by ``y`` factor levels.
 
-    Only the variants whose other factors are nominal (1) take part; a
-    level pair given by several variants keeps the least margin.
+    The levels are those the runs used (`VerifyReport.values`: a factor a
+    variant does not set is nominal, 1, where its run's plant is the one
+    its other factors make).  Only the runs whose other factors are
+    nominal take part (a run of a loop whose own plant is not nominal has
+    no known levels, and none); a level pair given by several variants
+    keeps the least margin.
 
     Returns
     -------
     xs, ys : list of float
         The levels of `x` and `y`, increasing.
     table : ndarray
-        ``table[loop, y level, x level]``, nan where no variant is.
+        ``table[loop, y level, x level]``, nan where no run is.
     """
     r = report.names.index(requirement)
     points = []
-    for j, variant in enumerate(report.variants):
-        factors = dict(getattr(variant, 'factors', {}))
-        fx, fy = factors.pop(x, 1.0), factors.pop(y, 1.0)
-        if all(value == 1 for value in factors.values()):
-            points.append((j, float(fx), float(fy)))
-    xs = sorted({p[1] for p in points})
-    ys = sorted({p[2] for p in points})
+    for k, row in enumerate(report.values):
+        for j, used in enumerate(row):
+            fx, fy = float(used.get(x, 1.0)), float(used.get(y, 1.0))
+            others = [used[name] for name in used
+                      if name in FACTORS and name not in (x, y)]
+            if np.isfinite([fx, fy]).all() and all(
+                    value == 1 for value in others):
+                points.append((k, j, fx, fy))
+    xs = sorted({p[2] for p in points})
+    ys = sorted({p[3] for p in points})
     table = np.full((len(report.loops), len(ys), len(xs)), np.nan)
-    for j, fx, fy in points:
-        cell = table[:, ys.index(fy), xs.index(fx)]
-        cell[:] = np.fmin(cell, report.margins[:, j, r])
+    for k, j, fx, fy in points:
+        cell = table[k, ys.index(fy), xs.index(fx)]
+        table[k, ys.index(fy), xs.index(fx)] = np.fmin(
+            cell, report.margins[k, j, r])
     return xs, ys, table
 
 

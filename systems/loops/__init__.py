@@ -4,6 +4,9 @@ Modules, by job:
 
 * `builders`: `closed_loop` for any current-command controller around
   the same plant, `adaptive_loop`, `pid_loop`;
+* `wiring`: what a controller may read and must write, checked
+  (`MEASURED_SIGNALS`);
+* `digital`: a controller made digital, and its `computation_delay`;
 * `comparisons`: loops that take the adaptive loop's advantage apart
   (`feedforward_pid_loop`, `comparison_loops`);
 * `parameters`: the physical arm, its mapping to ``a1..a5, b0``, gains;

@@ -11,25 +11,23 @@ them, or a ``ct.tf`` (SISO or MIMO), which becomes a state-space system
 here (`state_space`).
 """
 
+
 import control as ct
 import numpy as np
 
 import blocks
-from systems.errors import SignalError, UnknownNameError, closest_names
+from systems.errors import SignalError, UnknownNameError
+from systems.loops.digital import digital_blocks
 from systems.loops.parameters import NOMINAL_GAINS, NOMINAL_PLANT, pid_gains
+from systems.loops.wiring import (
+    MEASURED_SIGNALS,
+    check_command,
+    check_signals,
+    reading_sensor,
+)
 
 __all__ = ['closed_loop', 'adaptive_loop', 'pid_loop', 'MEASURED_SIGNALS',
            'merged_overrides', 'state_space']
-
-#: Signals a controller may read, exactly: the loop's input ``v`` (the
-#: desired angle), the reference model's outputs ``yr, yr_dot, yr_ddot``
-#: and the two measurements, the arm angle ``theta`` (with a sensor, the
-#: controller's blocks read its output ``theta_meas`` in its place) and
-#: the armature current ``i`` (the ideal source's, with an ideal
-#: current).  Not the speed ``omega``, the drive's voltage ``u`` or an
-#: observing block's outputs.  Besides these, a controller's blocks read
-#: each other's outputs (``i_ref`` included).
-MEASURED_SIGNALS = ('v', 'yr', 'yr_dot', 'yr_ddot', 'theta', 'i')
 
 _PLANT_KEYS = ('a1', 'a2', 'b0', 'a3', 'a4', 'a5')
 _DRIVE_GAINS = ('lam1', 'lam2', 'kp', 'Ti', 'u_max')
@@ -96,82 +94,6 @@ def _as_block_list(blocks_, what='controller blocks'):
             else state_space(block) for block in blocks_]
 
 
-def _digital(controller, reference, digital):
-    """The controller's blocks and the reference model sampled as
-    `digital` says (`blocks.Digital`); the block that outputs ``i_ref``
-    carries the computation delay."""
-    digital = blocks.Digital.of(digital)
-
-    def made(block):
-        if blocks.is_sampled(block):
-            return [block]
-        delay = digital.delay and 'i_ref' in block.output_labels
-        out = blocks.sampled(block, digital.period, method=digital.method,
-                             phase=digital.phase, delay=delay)
-        return out if isinstance(out, list) else [out]
-
-    return ([b for block in controller for b in made(block)],
-            made(reference))
-
-
-def _check_signals(controller, others, measured):
-    """Refuse a signal read that no block produces, or produced twice.
-
-    `controller` blocks may read `measured` signals and each other's
-    outputs; the `others` (reference, plant, sensor, observers) any
-    signal.  python-control would read zero for the first (with a
-    warning) and add the two outputs of the second, silently.
-    """
-    producer = {'v': 'the loop input'}
-    for block in [*others, *controller]:
-        for signal in block.output_labels:
-            if signal in producer:
-                raise SignalError(
-                    f"block '{block.name}' outputs {signal!r}, which "
-                    f"{producer[signal]} already gives: python-control "
-                    "would add the two, silently. Rename that output (a "
-                    "controller outputs 'i_ref', the current command, "
-                    "reading the measured signals "
-                    f"{', '.join(measured)})", signal, block.name, measured)
-            producer[signal] = f"block '{block.name}'"
-    own = sorted({s for block in controller for s in block.output_labels})
-    readers = [(block, [*measured, *own]) for block in controller] + \
-        [(block, list(producer)) for block in others]
-    for block, readable in readers:
-        for signal in block.input_labels:
-            if signal in readable:
-                continue
-            if signal in producer:
-                where = f"{producer[signal]} gives it, but it is not measured"
-            else:
-                close = closest_names(signal, readable)
-                where = "no block of the loop produces it" + (
-                    f" (did you mean {' or '.join(map(repr, close))}?)"
-                    if close else '')
-            raise SignalError(
-                f"block '{block.name}' reads {signal!r}: {where}; a "
-                "controller may read the measured signals "
-                f"{', '.join(measured)} and its own blocks' outputs",
-                signal, block.name, measured)
-
-
-def _reading_sensor(controller, sensor):
-    """Copies of the controller blocks that read ``theta_meas``."""
-    if list(sensor.input_labels) != ['theta'] or \
-            list(sensor.output_labels) != ['theta_meas']:
-        raise ValueError(
-            f"sensor '{sensor.name}' must have the one input 'theta' and "
-            f"the one output 'theta_meas', not {sensor.input_labels} -> "
-            f"{sensor.output_labels}")
-    renamed = []
-    for block in controller:
-        copy = block.copy(name=block.name)
-        copy.set_inputs(['theta_meas' if label == 'theta' else label
-                         for label in block.input_labels])
-        renamed.append(copy)
-    return renamed
-
-
 def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
                 sensor=None, extra_blocks=(), outputs=(), digital=None,
                 name='closed_loop'):
@@ -207,7 +129,9 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
     digital : float or blocks.Digital, optional
         Run the controller digitally: its blocks and the reference model
         `blocks.sampled` at this period (a `blocks.Digital` also gives
-        the method, the phase and a computation delay).  A controller
+        the method, the phase and a computation delay: then the block
+        that outputs ``i_ref`` outputs ``i_ref_computed``, and a
+        `computation_delay` block applies it one period later).  A controller
         block that is discrete already (``ct.c2d(...)``, ``ct.nlsys(...,
         dt=T)``) is sampled at its own period in any case.
     name : str, optional
@@ -226,11 +150,18 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
         A `ValueError` naming the signal, the block and the measured
         signals: for a controller input that no block produces, or that
         is not measured (``omega``, ``u``), an observing block's input
-        that no block produces, and an output that another block (or the
-        loop's input ``v``) already gives.
+        that no block produces, an output that another block (or the
+        loop's input ``v``) already gives, and controller blocks none of
+        which outputs ``i_ref`` (saying what they output: ``y[0]`` for a
+        ``ct.ss`` or ``ct.tf`` whose signals were not named, and how to
+        name them).
+    blocks.BlockNameError
+        Two blocks of the same name (the controller's, or one of the
+        toolbox's: ``'arm'``, ``'current_pi'``, ...), named once.
     blocks.ParameterClashError
         Two blocks with a parameter of the same name (see
-        `systems.check_loop`).
+        `systems.check_loop`); the hint says to prefix your own block
+        (`blocks.prefixed`).
     """
     controller = _as_block_list(controller)
     extra_blocks = _as_block_list(extra_blocks, 'extra blocks')
@@ -244,14 +175,11 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
                 "speed is not measured; a controller may read "
                 f"{', '.join(MEASURED_SIGNALS)}", 'omega', block.name,
                 MEASURED_SIGNALS)
-    produced = {label for block in controller for label in block.output_labels}
-    if 'i_ref' not in produced:
-        raise ValueError("the controller blocks must output 'i_ref', "
-                         "the current command")
+    check_command(controller)
     if sensor is not None:
         sensor = state_space(sensor)
         measured = (*MEASURED_SIGNALS, 'theta_meas')
-        reading = _reading_sensor(controller, sensor)
+        reading = reading_sensor(controller, sensor)
         outputs = ['theta_meas', *outputs]
     else:
         measured, reading = MEASURED_SIGNALS, controller
@@ -271,13 +199,15 @@ def closed_loop(controller, *, plant=None, gains=None, ideal_current=False,
         loop_outputs = list(_LOOP_OUTPUTS)
     reference = [blocks.reference_model(gains['lam1'], gains['lam2'])]
     if digital is not None:
-        reading, reference = _digital(reading, reference[0], digital)
+        reading, reference = digital_blocks(reading, reference[0], digital)
     loop_outputs += [s for s in outputs if s not in loop_outputs]
     sensing = [] if sensor is None else [sensor]
-    _check_signals(reading, [*reference, *plant_blocks, *sensing,
-                             *extra_blocks], measured)
     parts = [*reference, *reading, *plant_blocks, *sensing, *extra_blocks]
-    blocks.check_parameter_clashes(parts)
+    blocks.check_block_names(parts)
+    check_signals(reading, [*reference, *plant_blocks, *sensing,
+                             *extra_blocks], measured)
+    blocks.check_parameter_clashes(
+        parts, fixed=[b.name for b in [*reference, *plant_blocks]])
     # params={}: each block keeps its own parameters (python-control would
     # otherwise merge them into one dict, the last block winning a name).
     return ct.interconnect(parts, inputs=['v'], outputs=loop_outputs,

@@ -80,6 +80,8 @@ SIGNALS = _signals(
     ('yr_dot', 'rad/s', 'its first derivative'),
     ('yr_ddot', 'rad/s^2', 'its second derivative'),
     ('i_ref', 'A', "current command (the paper's u_c)"),
+    ('i_ref_computed', 'A', 'current command as a digital controller '
+     'computed it, one period before its computation delay applies it'),
     ('i', 'A', 'armature current'),
     ('u', 'V', 'motor input voltage'),
     ('a1_hat', '1/s', 'estimate of a1 (viscous friction)'),

@@ -5,9 +5,15 @@ are factors on the nominal physical quantities of the arm
 (`NOMINAL_PHYSICAL`), mapped to the paper's a1..a5, b0 by
 `plant_parameters`.  A `Variant` is a parameter-override dict (what
 `simulate` and `sweep` take) that remembers the factors it came from.
+
+What a run on a variant used, by name (a factor or a parameter), is
+`run_values`: the variant's own value where it sets the name, else the
+loop's (`loop_value`), never an assumed 1.  `systems.verify`'s table and
+`systems.worst_case`'s grid read it.
 """
 
 import itertools
+import math
 
 import numpy as np
 
@@ -15,44 +21,93 @@ from blocks.checks import check_nonnegative
 from systems.errors import UnknownNameError
 from systems.loops.parameters import NOMINAL_PHYSICAL, plant_parameters
 
-__all__ = ['FACTORS', 'Variant', 'physical_variant', 'physical_grid',
-           'random_variants']
+__all__ = ['FACTORS', 'FACTOR_MEANINGS', 'Variant', 'physical_variant',
+           'physical_grid', 'random_variants', 'describe', 'settings',
+           'loop_value', 'run_value', 'run_values', 'same_value']
+
+#: Significant digits of the numbers in a label: every value a search
+#: rounds to 12 decimals is told apart from its neighbours, while the
+#: last bits of ``np.linspace(0, 3, 11)`` (0.30000000000000004) are not
+#: shown.
+LABEL_DIGITS = 15
 
 #: Names of the factors and the physical quantities each one scales.
 FACTORS = {
-    'payload': ('M0',),              # payload mass
-    'friction': ('B0',),             # viscous friction
-    'resistance': ('R',),            # winding resistance (temperature)
-    'inductance': ('L',),            # armature inductance
-    'torque_constant': ('Kt', 'Kb'),  # magnet strength: Kt = Kb in SI
+    'payload': ('M0',),
+    'friction': ('B0',),
+    'resistance': ('R',),
+    'inductance': ('L',),
+    'torque_constant': ('Kt', 'Kb'),
+}
+
+#: What each factor scales, in words (messages name them so).
+FACTOR_MEANINGS = {
+    'payload': 'payload mass M0',
+    'friction': 'viscous friction B0',
+    'resistance': 'winding resistance R (temperature)',
+    'inductance': 'armature inductance L',
+    'torque_constant': 'magnet strength Kt = Kb',
 }
 
 
 class Variant(dict):
     """Parameter overrides (a dict) with the factors that produced them.
 
+    Parameters
+    ----------
+    params : dict
+        Parameter name to value: what `simulate` overrides.
+    factors : dict, optional
+        The names the variant was made from, with their values: factors of
+        `FACTORS` (multiples of the nominal value) and parameters by name.
+        By default the parameters themselves (a variant made of parameter
+        overrides is described by them).
+    label : str, optional
+        By default `describe` of the factors: ``'nominal'`` only where
+        no factor differs from nominal.
+
     Attributes
     ----------
     factors : dict
-        Factor name to multiple of the nominal value.
     label : str
         Short description, e.g. ``'payload x2, friction x3'``.
     """
 
     def __init__(self, params, factors=None, label=None):
         super().__init__(params)
-        self.factors = dict(factors or {})
-        self.label = label if label is not None else _label(self.factors)
+        self.factors = dict(params if factors is None else factors)
+        self.label = label if label is not None else describe(self.factors)
 
     def __reduce__(self):
         # Plain pickling (process pools) keeps the attributes.
         return (Variant, (dict(self), self.factors, self.label))
 
 
-def _label(factors):
-    changed = [f"{name} x{value:g}" for name, value in factors.items()
-               if value != 1]
-    return ', '.join(changed) if changed else 'nominal'
+def _number(value):
+    try:
+        return f'{float(value):.{LABEL_DIGITS}g}'
+    except (TypeError, ValueError):
+        return str(np.asarray(value).tolist())
+
+
+def describe(values, every=False):
+    """A label of factor and parameter values, e.g. ``'payload x2, kp=30'``.
+
+    Parameters
+    ----------
+    values : dict
+        Name to value: a factor of `FACTORS` reads ``'payload x2'``, any
+        other name ``'kp=30'``; numbers keep `LABEL_DIGITS` significant
+        digits, so that values a search tells apart read apart.
+    every : bool, optional
+        Name factors at 1 too (a point of a search's box); by default
+        they are left out, and no name left is ``'nominal'``.
+    """
+    shown = [f'{name} x{_number(value)}' if name in FACTORS
+             else f'{name}={_number(value)}'
+             for name, value in values.items()
+             if every or name not in FACTORS or value != 1]
+    return ', '.join(shown) if shown else 'nominal'
 
 
 def physical_variant(**factors):
@@ -79,6 +134,93 @@ def physical_variant(**factors):
         for quantity in FACTORS[name]:
             physical[quantity] = factor * NOMINAL_PHYSICAL[quantity]
     return Variant(plant_parameters(**physical), factors)
+
+
+def settings(variant):
+    """What a variant sets by name: a `Variant`'s factors, a dict's items.
+    """
+    factors = getattr(variant, 'factors', None)
+    return dict(variant if factors is None else factors)
+
+
+def same_value(a, b):
+    """True where two parameter values are equal (arrays element-wise)."""
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=float),
+                                   np.asarray(b, dtype=float)))
+    except (TypeError, ValueError):
+        return a == b
+
+
+def _missing(value):
+    return isinstance(value, float) and math.isnan(value)
+
+
+def loop_value(loop, name):
+    """A loop's own value of a parameter, NaN where it has none.
+
+    As python-control merges them: an interconnect's ``params`` over
+    those of its blocks, outermost first.
+    """
+    params = getattr(loop, 'params', None) or {}
+    if name in params:
+        return params[name]
+    for system in getattr(loop, 'syslist', ()):
+        value = loop_value(system, name)
+        if not _missing(value):
+            return value
+    return math.nan
+
+
+def run_value(loop, variant, name):
+    """The value of parameter `name` in a run of `loop` on `variant`."""
+    return variant[name] if name in variant else loop_value(loop, name)
+
+
+def _factors_make_the_plant(loop, variant, own):
+    """True where the run's plant is the one the variant's factors make
+    (the factors it does not set at nominal)."""
+    made = physical_variant(**{k: x for k, x in own.items() if k in FACTORS})
+    used = {name: run_value(loop, variant, name) for name in made}
+    return all(_missing(used[name]) or same_value(used[name], value)
+               for name, value in made.items())
+
+
+def run_values(loop, variant, names):
+    """The value of each factor and parameter in a run of `loop` on
+    `variant`: what the variant sets, else what the loop has.
+
+    Parameters
+    ----------
+    loop : InterconnectedSystem
+    variant : dict
+        A `Variant` or plain parameter overrides.
+    names : iterable of str
+        Factors of `FACTORS` and parameter names.
+
+    Returns
+    -------
+    dict
+        Name to value: the variant's own (`settings`); for a factor it
+        does not set, 1 where the run's plant is the one its other
+        factors make (a `physical_variant` sets the whole plant), NaN
+        where the plant is the loop's own and not nominal; for a
+        parameter, the loop's value (`loop_value`: NaN where the loop
+        has none).
+    """
+    own = settings(variant)
+    nominal = None
+    values = {}
+    for name in names:
+        if name in own:
+            values[name] = own[name]
+        elif name in FACTORS:
+            if nominal is None:
+                nominal = _factors_make_the_plant(loop, variant, own)
+            values[name] = 1.0 if nominal else math.nan
+        else:
+            values[name] = run_value(loop, variant, name)
+    return values
 
 
 def physical_grid(**levels):

@@ -16,7 +16,11 @@ Modules, by job:
 * `drive`: the suite of a 10 A, 24 V drive (`drive_requirements`);
 * `verification`: `verify` (a sweep whose measure is the margins) and
   `refine`;
+* `cases`: what a report refuses (no variant, a label twice, a
+  requirement named as a column) and the values its table shows;
 * `report`: `VerifyReport`, what `verify` returns;
+* `box`: the box of a search, its variants (`box_variant`) and the grid
+  in it, as given;
 * `worst_plant`: `worst_case`, the worst plant in a box of factors.
 """
 

@@ -3,14 +3,27 @@
 A check is one (loop, variant, requirement); it passes where its margin
 is ``>= 0`` (the limit itself is met).  A run that diverged has margin
 ``-inf`` for every requirement and keeps its error.
+
+A report tells the truth or refuses (`systems.requirements.cases`): it
+holds at least one loop and one variant, a label that several variants
+carry is refused by `VerifyReport.check` (the candidates listed; `verify`
+refuses it before any run), and its table shows the value each run used.
 """
 
+import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from systems.errors import UnknownNameError
+from systems.loops.variations import describe, settings
+from systems.requirements.cases import (
+    check_columns,
+    label,
+    run_table,
+    value_names,
+)
 
 __all__ = ['VerifyReport', 'Check', 'Worst']
 
@@ -60,9 +73,12 @@ class Worst(NamedTuple):
     error: object
 
 
-def _label(variant, index):
-    label = getattr(variant, 'label', None)
-    return f'variant {index}' if label is None else label
+def _candidate(variant):
+    """What tells a variant apart: its values and the names it overrides.
+    """
+    overrides = ', '.join(sorted(variant)) or 'nothing'
+    return (f'{describe(settings(variant), every=True)}; overrides '
+            f'{overrides}')
 
 
 @dataclass(frozen=True)
@@ -84,6 +100,15 @@ class VerifyReport:
         Largest spacing of the grid the margins were evaluated on [s].
     records : list of dict
         The sweep's records.
+    values : tuple of tuple of dict
+        ``values[loop][variant]``: each factor and parameter a variant of
+        the report sets (`value_names`), with the value the run used: the
+        variant's own, else the loop's (NaN where that is not known).
+
+    Raises
+    ------
+    ValueError
+        For no loop or no variant.
     """
 
     loops: tuple
@@ -93,11 +118,28 @@ class VerifyReport:
     errors: tuple
     resolution: object
     records: list
+    values: tuple
+
+    def __post_init__(self):
+        if not (self.loops and self.variants):
+            raise ValueError(
+                f"a report needs a loop and a variant, got "
+                f"{len(self.loops)} loops and {len(self.variants)} variants")
 
     @classmethod
     def from_records(cls, records, loops, variants, requirements,
                      resolution):
-        """The report of `sweep` records whose measure was the margins."""
+        """The report of `sweep` records whose measure was the margins.
+
+        Parameters
+        ----------
+        records : list of dict
+        loops : dict or sequence of str
+            Name to loop (the table reads a loop's own value of a name a
+            variant does not set from it), or the names alone (NaN then).
+        variants, requirements, resolution
+            As the report's attributes.
+        """
         margins = np.full((len(loops), len(variants), len(requirements)),
                           -np.inf)
         errors = [[None] * len(variants) for _ in loops]
@@ -111,12 +153,12 @@ class VerifyReport:
                 errors[k][j] = record['error']
         return cls(tuple(loops), list(variants), tuple(requirements),
                    margins, tuple(map(tuple, errors)), resolution,
-                   list(records))
+                   list(records), run_table(loops, variants))
 
     @property
     def labels(self):
         """The variants' labels."""
-        return [_label(v, j) for j, v in enumerate(self.variants)]
+        return [label(v, j) for j, v in enumerate(self.variants)]
 
     @property
     def names(self):
@@ -128,18 +170,49 @@ class VerifyReport:
         """True where every check passes."""
         return bool(np.all(self.margins >= 0))
 
-    def _index(self, kind, names, name):
-        if isinstance(name, int) and kind == 'variant':
-            return name
+    @staticmethod
+    def _index(kind, names, name):
         if name not in names:
             raise UnknownNameError(kind, [name], names)
         return names.index(name)
 
+    def _variant(self, variant):
+        """The index of a variant given by index or by label."""
+        count = len(self.variants)
+        if isinstance(variant, numbers.Integral) and \
+                not isinstance(variant, bool):
+            if not -count <= variant < count:
+                raise IndexError(f"variant index {variant} is out of range:"
+                                 f" the report has {count} variants")
+            return int(variant) % count
+        labels = self.labels
+        matches = [j for j, label in enumerate(labels) if label == variant]
+        if not matches:
+            raise UnknownNameError('variant', [variant], labels)
+        if len(matches) > 1:
+            which = ', '.join(f'{j} ({_candidate(self.variants[j])})'
+                              for j in matches)
+            raise ValueError(
+                f"variant label {variant!r} is ambiguous: variants {which} "
+                f"carry it; give the index of the one meant, e.g. "
+                f"check(loop, {matches[0]}, requirement)")
+        return matches[0]
+
     def check(self, loop, variant, requirement):
         """The `Check` of a loop (name), variant (label or index) and
-        requirement (name)."""
+        requirement (name).
+
+        Raises
+        ------
+        UnknownNameError
+            For a name or label the report does not have.
+        ValueError
+            For a label that several variants carry, listing them.
+        IndexError
+            For an index out of range.
+        """
         k = self._index('loop', list(self.loops), loop)
-        j = self._index('variant', self.labels, variant)
+        j = self._variant(variant)
         r = self._index('requirement', self.names, requirement)
         return Check(self.loops[k], self.labels[j], self.names[r],
                      float(self.margins[k, j, r]),
@@ -180,21 +253,34 @@ class VerifyReport:
         return out
 
     def to_dataframe(self):
-        """One row per loop and variant: factors, margins, error (pandas).
+        """One row per loop and variant (pandas).
+
+        Columns: ``loop``, ``variant`` (the label), each factor and
+        parameter a variant sets (`value_names`, sorted) with the value
+        the run used (`values`: where a variant does not set a name, the
+        loop's own value; NaN where the loop has none), the margin of
+        each requirement by its name, ``error``.
+
+        Raises
+        ------
+        ValueError
+            For a requirement or factor named as another column
+            (`check_columns`; `verify` refuses it before any run).
         """
         import pandas as pd
-        factors = sorted({f for v in self.variants
-                          for f in getattr(v, 'factors', {})})
+        names = value_names(self.variants)
+        check_columns(self.names, names)
         rows = []
         for k, loop in enumerate(self.loops):
-            for j, variant in enumerate(self.variants):
-                own = getattr(variant, 'factors', {})
+            for j in range(len(self.variants)):
+                used = self.values[k][j]
                 rows.append({'loop': loop, 'variant': self.labels[j],
-                             **{f: own.get(f, 1.0) for f in factors},
+                             **{name: used[name] for name in names},
                              **dict(zip(self.names, self.margins[k, j],
                                         strict=True)),
                              'error': self.errors[k][j]})
-        return pd.DataFrame(rows)
+        return pd.DataFrame(rows, columns=['loop', 'variant', *names,
+                                           *self.names, 'error'])
 
     def summary(self, failures=10):
         """Markdown: per loop and requirement, passes, worst margin and

@@ -9,10 +9,15 @@ evolution, started from a grid, every evaluation going through
 The margin of the plant it returns is re-simulated, not the optimizer's
 number.  The margins are evaluated on the output grid refined to
 `resolution` (see `systems.requirements.verification.refine`).
+
+The search compares with the grid as given (`systems.requirements.box`:
+a grid variant the box cannot hold is refused before any run, never
+dropped).  An error raised inside the search reaches the caller as it
+was raised (scipy would turn one of a generation into its own
+`RuntimeError`).
 """
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +26,13 @@ from scipy.stats import qmc
 
 from systems.errors import SimulationError
 from systems.loops.initial import takes_estimates
-from systems.loops.variations import FACTORS, Variant, physical_variant
+from systems.loops.variations import Variant
+from systems.requirements.box import (
+    box_variant,
+    check_bounds,
+    check_names,
+    grid_start,
+)
 from systems.requirements.kinds import Margins, Requirement
 from systems.requirements.verification import RESOLUTION, check_signals, refine
 from systems.simulation.options import SimulationOptions
@@ -31,7 +42,8 @@ from systems.sweeps.sweep import sweep
 __all__ = ['worst_case', 'WorstCase', 'box_variant', 'METHODS']
 
 #: Search methods: scipy's differential evolution, and uniform random
-#: sampling of the box at the same budget (the baseline).
+#: sampling of the box at the same budget (the baseline); both start
+#: from the grid where one is given.
 METHODS = ('differential_evolution', 'random')
 
 #: Decimals the searched values are rounded to before a run.
@@ -66,8 +78,8 @@ class WorstCase:
     names : tuple of str
         The searched factors and parameters.
     grid_margin : float or None
-        The least margin over the grid's points in the box, where a grid
-        started the search.
+        The least margin over the grid's variants, where a grid started
+        the search: its first evaluations are the grid's plants as given.
     """
 
     variant: Variant
@@ -90,59 +102,26 @@ class WorstCase:
                 f"{self.margin:.4g}{how} after {self.evaluations} runs")
 
 
-def box_variant(values):
-    """A `Variant` from factor values (`FACTORS`) and parameter values.
-
-    Parameters
-    ----------
-    values : dict
-        Name to value: names in `systems.FACTORS` are multiples of the
-        nominal physical quantities, any other name a parameter override.
+class _GenerationError(Exception):
+    """An error of a generation, carried past scipy (which turns a
+    `TypeError` or `ValueError` of its map into its own `RuntimeError`).
     """
-    factors = {k: float(x) for k, x in values.items() if k in FACTORS}
-    others = {k: float(x) for k, x in values.items() if k not in FACTORS}
-    params = {**physical_variant(**factors), **others}
-    label = ', '.join(f'{k} x{x:.4g}' if k in FACTORS else f'{k}={x:.4g}'
-                      for k, x in values.items())
-    return Variant(params, {**factors, **others}, label or 'nominal')
 
-
-def _check_bounds(bounds):
-    if not isinstance(bounds, Mapping) or not bounds:
-        raise TypeError("bounds must be a dict of name to (low, high), "
-                        "e.g. {'payload': (0, 3)}")
-    checked = {}
-    for name, pair in bounds.items():
-        try:
-            low, high = (float(x) for x in pair)
-        except (TypeError, ValueError):
-            raise TypeError(f"bounds of '{name}' must be two numbers, got "
-                            f"{pair!r}") from None
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise ValueError(f"bounds of '{name}' must be finite with low "
-                             f"< high, got {pair!r}")
-        checked[name] = (low, high)
-    return checked
-
-
-def _grid_points(grid, bounds):
-    """Rows of the grid's variants that lie in the box (others nominal)."""
-    rows = []
-    for variant in grid or ():
-        factors = dict(getattr(variant, 'factors', {}))
-        row = [factors.pop(name, 1.0) for name in bounds]
-        inside = all(lo <= x <= hi for x, (lo, hi)
-                     in zip(row, bounds.values(), strict=True))
-        if inside and all(x == 1 for x in factors.values()):
-            rows.append(row)
-    return np.array(rows, dtype=float).reshape(-1, len(bounds))
+    def __init__(self, error):
+        super().__init__(error)
+        self.error = error
 
 
 class _Evaluator:
-    """Evaluates a batch of points as one sweep; keeps the history."""
+    """Evaluates a batch of points as one sweep; keeps the history.
 
-    def __init__(self, loops, requirement, fine, v_fine, names, options):
-        self.loops, self.names = loops, names
+    A point within rescaling error of a grid point (`exact`) is
+    evaluated at the grid point itself.
+    """
+
+    def __init__(self, loops, requirement, fine, v_fine, names, options,
+                 exact):
+        self.loops, self.names, self.exact = loops, names, exact
         self.measure = Margins((('margin', requirement),))
         self.fine, self.v_fine, self.options = fine, v_fine, options
         self.history, self.points, self.batches = [], [], 0
@@ -155,6 +134,9 @@ class _Evaluator:
         # Rounded, so that a grid point the optimizer rescaled is the grid
         # point again (and keys the same record).
         xs = np.round(np.atleast_2d(np.asarray(xs, dtype=float)), DECIMALS)
+        for row in self.exact:
+            xs[np.all(np.abs(xs - row) <= 1e-9 * (1 + np.abs(row)),
+                      axis=1)] = row
         options = dict(self.options)
         study = options.pop('study')
         if study is not None:
@@ -171,8 +153,41 @@ class _Evaluator:
 
     def map(self, func, population):
         """differential_evolution's ``workers``: the population at once."""
-        margins = self(list(population))
+        try:
+            margins = self(list(population))
+        except Exception as error:
+            raise _GenerationError(error) from None
         return np.where(np.isneginf(margins), _DIVERGED, margins)
+
+
+def _sampled(evaluate, low, high, start, budget, rng):
+    """Uniform random sampling: the grid's points, then the rest of the
+    budget in the box, in one sweep."""
+    fill = low + rng.random((budget - len(start), len(low))) * (high - low)
+    evaluate(np.vstack([start, fill]))
+
+
+def _evolved(evaluate, low, high, start, budget, rng):
+    """Differential evolution from the grid's points and a seeded Latin
+    hypercube, a sweep a generation; an error of a generation raised as
+    it was raised."""
+    size = min(budget, max(5, 10 * len(low), len(start)))
+    fill = qmc.LatinHypercube(d=len(low), rng=rng).random(size - len(start))
+    init = np.vstack([start, low + fill * (high - low)])
+    try:
+        differential_evolution(
+            lambda x: 0.0, list(zip(low, high, strict=True)), init=init,
+            maxiter=budget // size - 1, tol=0.0, atol=0.0, polish=False,
+            updating='deferred', workers=evaluate.map, rng=rng)
+    except _GenerationError as stopped:
+        error = stopped.error
+    else:
+        return
+    raise error
+
+
+#: Each method's search.
+_SEARCHES = {'differential_evolution': _evolved, 'random': _sampled}
 
 
 def _requirement(requirement):
@@ -197,24 +212,30 @@ def worst_case(loop, requirement, bounds, timepts, v, *, budget=200,
         Its margin is minimized (`systems.requirements`).
     bounds : dict
         Name to ``(low, high)``: factors of `systems.FACTORS` (``payload``,
-        ``friction``, ``resistance``, ...; multiples of nominal) and any
-        parameter of the loop by name.
+        ``friction``, ``resistance``, ...; multiples of nominal, 0 or
+        more) and any parameter of the loop by name.
     timepts, v : array_like
         The scenario.
     budget : int, optional
         Most runs to spend; the search's population and generations are
         sized to it (differential evolution: a population of 10 a
-        searched name, at least 5, or the grid's points in the box, and
-        as many generations as the budget fills).
+        searched name, at least 5, or the grid's variants, and as many
+        generations as the budget fills).
     seed : int, optional
         The same seed gives the same search, evaluations and result.
     grid : list of Variant, optional
-        Variants (with factors) whose points in the box start the search (e.g.
-        `systems.studies.variation.study_grid`; the first `budget` of them);
+        Variants that start the search, as given (e.g.
+        `systems.studies.variation.study_grid`; at most `budget`): the
+        first evaluations, whose least margin is ``grid_margin``.  A
+        searched name a variant does not set takes the loop's value (a
+        factor: nominal); every variant must lie in the box, and set no
+        name the box does not search otherwise than the box's plant has
+        it (else `ValueError`, naming them).  With differential evolution
         the rest of the first population is a seeded Latin hypercube.
     method : {'differential_evolution', 'random'}, optional
-        ``'random'`` samples the box uniformly, `budget` runs in one
-        sweep: the baseline a search should beat.
+        ``'random'`` runs the grid's variants and samples the rest of the
+        box uniformly, `budget` runs in one sweep: the baseline a search
+        should beat.
     estimates, executor, store, batch_size
         As `sweep` takes them, for every evaluation; a store keeps each
         run, so that the same search again reuses them.
@@ -230,42 +251,45 @@ def worst_case(loop, requirement, bounds, timepts, v, *, budget=200,
     Returns
     -------
     WorstCase
+
+    Raises
+    ------
+    UnknownNameError
+        Before any run, for a name of `bounds` that is neither a factor
+        nor a parameter of the loop (naming both kinds, suggesting the
+        closest).
+    TypeError, ValueError
+        Before any run, for bad bounds (a factor's below 0), method,
+        budget, requirement or grid (see `grid`).
+    Exception
+        An error raised during the search (by `sweep`: a value a block
+        refuses, a store that cannot be written, ...) as it was raised,
+        whichever the method.
     """
     options = SimulationOptions.given(options, simulate_kwargs,
                                       'worst_case')
     requirement = _requirement(requirement)
-    bounds = _check_bounds(bounds)
+    bounds = check_bounds(bounds)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     budget = int(budget)
     if budget < 5:
         raise ValueError(f"budget must be at least 5 runs, got {budget}")
     name = getattr(loop, 'name', None) or 'loop'
+    check_names(loop, name, bounds)
     check_signals(name, loop, (('margin', requirement),))
+    start = grid_start(loop, grid, bounds, budget)
     fine, v_fine = refine(timepts, v, resolution)
     names = tuple(bounds)
     evaluate = _Evaluator(
         {name: loop}, requirement, fine, v_fine, names,
         dict(estimates=estimates, executor=executor, store=store,
-             study=study, batch_size=batch_size, options=options))
+             study=study, batch_size=batch_size, options=options), start)
     low, high = np.array(list(bounds.values())).T
-    start = _grid_points(grid, bounds)
-    grid_margin = None
-    rng = np.random.default_rng(seed)
-    if method == 'random':
-        evaluate(low + rng.random((budget, len(names))) * (high - low))
-    else:
-        size = min(budget, max(5, 10 * len(names), len(start)))
-        start = start[:size]
-        fill = qmc.LatinHypercube(d=len(names), rng=rng).random(
-            size - len(start)) if size > len(start) else start[:0]
-        init = np.vstack([start, low + fill * (high - low)])
-        differential_evolution(
-            lambda x: 0.0, list(zip(low, high, strict=True)), init=init,
-            maxiter=budget // size - 1, tol=0.0, atol=0.0, polish=False,
-            updating='deferred', workers=evaluate.map, rng=rng)
-        if len(start):
-            grid_margin = float(min(evaluate.history[:len(start)]))
+    _SEARCHES[method](evaluate, low, high, start, budget,
+                      np.random.default_rng(seed))
+    grid_margin = float(min(evaluate.history[:len(start)])) \
+        if len(start) else None
     k = int(np.argmin(evaluate.history))
     variant = evaluate.variants([evaluate.points[k]])[0]
     margin, error = _resimulated(loop, requirement, variant, fine, v_fine,

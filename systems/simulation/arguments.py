@@ -262,7 +262,7 @@ class CheckedRun:
     def new_guard(self):
         """A fresh guard; refuses an initial state past its bounds."""
         guard = DivergenceGuard(self.loop, self.timepts[0], self.timepts[-1],
-                                self.bounds, self.budget)
+                                self.bounds, self.budget, self.steps)
         outside = ~(np.abs(self.x0) <= guard.bounds)
         if outside.any():
             k = int(np.flatnonzero(outside)[0])

@@ -8,7 +8,7 @@ from systems.loops.checks import check_loop, validate_params
 from systems.loops.parameters import plant_parameters
 from systems.loops.signals import STEPS_ATTRIBUTE
 from systems.loops.steps import Steps
-from systems.simulation.arguments import time_and_setpoint
+from systems.simulation.arguments import time_and_setpoint, time_grid
 from systems.simulation.options import SimulationOptions
 from systems.simulation.simulator import simulate
 
@@ -50,20 +50,39 @@ def payload_change(M0, **physical):
 
 def _change_grid(timepts, v, change_time):
     """The grid with `change_time` on it, the set-point on it and the
-    index of that point (a set-point given as steps stays steps)."""
+    index of that point (a set-point given as steps stays steps).
+
+    A grid point within rounding (1e-9 of the span) of `change_time` is
+    taken as the change, unless it is the first or the last: then
+    `change_time` is inserted, and each segment must be a span the solver
+    can step across (`time_grid`).
+    """
     steps = v if isinstance(v, Steps) else None
     timepts, v = time_and_setpoint(timepts, v)
     change_time = check_finite('change_time', change_time)
     t0, tf = timepts[0], timepts[-1]
+    inside = f"the open interval ({t0:.6g}, {tf:.6g}) of timepts"
     if not t0 < change_time < tf:
-        raise ValueError(f"change_time ({change_time}) must lie strictly "
-                         f"inside the time span ({t0}, {tf})")
-    # A grid point within rounding of change_time is taken as the change.
+        raise ValueError(f"change_time ({change_time:.6g}) must lie in "
+                         f"{inside}")
     k = int(np.argmin(np.abs(timepts - change_time)))
-    if abs(timepts[k] - change_time) <= 1e-9 * (tf - t0):
+    if 0 < k < timepts.size - 1 and \
+            abs(timepts[k] - change_time) <= 1e-9 * (tf - t0):
         return timepts, v if steps is None else steps, k
     k = int(np.searchsorted(timepts, change_time))
     timepts_ = np.insert(timepts, k, change_time)
+    for name, segment in (('before', timepts_[:k + 1]),
+                          ('after', timepts_[k:])):
+        try:
+            time_grid(segment)
+        except ValueError as error:
+            raise ValueError(
+                f"change_time ({change_time:.17g}) lies in {inside} but "
+                f"too near its {'start' if name == 'before' else 'end'}: "
+                f"the run {name} the change would span "
+                f"{segment[-1] - segment[0]:.3g} s, which the solver "
+                f"cannot step across (simulate's rule for timepts: "
+                f"{error}); give a change_time farther inside") from None
     if steps is not None:
         return timepts_, steps.on(timepts_), k
     # python-control interpolates v linearly: the inserted sample keeps it.
@@ -100,7 +119,10 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
     v : float or array_like
         Desired angle [rad], as for `simulate`.
     change_time : float
-        Time of the switch [s], strictly inside the span of `timepts`.
+        Time of the switch [s], in the open interval ``(timepts[0],
+        timepts[-1])``; near an end, each of the two runs must still be a
+        span the solver can step across (`systems.simulate`'s rule for
+        `timepts`: at least 1e-150 s and 100 floating-point spacings).
     params_after : dict
         Parameters that change, by name; others keep their values in
         `params` (or the loop's defaults).
@@ -132,7 +154,9 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
         `estimates` or ``initial_state``).
     ValueError
         For a parameter value a block refuses (``systems.validate_params``),
-        a `change_time` outside the span, time points or set-points that
+        a `change_time` outside the span or too near one of its ends
+        (naming ``change_time`` and the interval), time points or
+        set-points that
         `systems.simulate` would refuse (`systems.loops.checks`), or a loop
         with a parameter clash (`systems.check_loop`), before anything is
         simulated.

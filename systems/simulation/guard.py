@@ -9,14 +9,18 @@ loop's blocks declare (`systems.simulation.diagnosis`).
 The stall rule
 --------------
 A run may take at most ``step_budget`` solver steps; by default
-`STEPS_PER_SECOND` (100,000) per simulated second of its span, and at
-least `STALL_EVIDENCE` (10,000).  From its `STALL_EVIDENCE`-th step on, it
+`STEPS_PER_SECOND` (100,000) per simulated second of its span, plus
+`STEPS_PER_STOP` (20) for each instant where the run stops and restarts
+its solver (a sample of a sampled block, a jump of a set-point given as
+steps: `systems.simulation.schedule`), and at least `STALL_EVIDENCE`
+(10,000).  From its `STALL_EVIDENCE`-th step on, it
 is stopped as soon as its average pace since the start (steps per
 simulated second) would, over the whole span, overrun the budget: with
 ``n`` steps taken by time ``t``, when ``n * (tf - t0) > step_budget * (t -
 t0)``; and in any case when ``n`` exceeds the budget.  With the default
 budget the rule reads: stop once the average pace exceeds 100,000 steps
-per simulated second.  The average over the whole run so far, not over
+per simulated second (plus 20 per stop: 300,000 for a block sampled at
+10 kHz).  The average over the whole run so far, not over
 the last few hundred steps (the earlier rule, which stopped a 300 s run
 at t = 1.5 s), is what tells long from stuck: a transient that costs many
 steps (a set-point step, a start from far) is amortized by the quiet time
@@ -33,6 +37,14 @@ legitimate run completes and every stuck one stops early.
 average pace of each such case (``--long`` adds 300 s runs), as seen step
 by step on the numpy path; the compiled routes apply the same rule
 (`stall_code`) after each of their own steps.
+
+A restart begins again at order 1 from a small step, so a sampled loop
+pays a few steps at every sample whatever its pace between samples: the
+allowance per stop keeps a fast-sampled loop from being taken for a
+stuck one (without it a loop sampled at 10 kHz, about 6 steps per
+sample, was stopped at t = 0.08 s of a healthy 16 s run).  The most
+measured is 5.9 steps per stop beyond the continuous pace (a PID loop
+sampled at 10 kHz, on CVODE); ``STEPS_PER_STOP`` is three times that.
 """
 
 import math
@@ -43,10 +55,11 @@ import numpy as np
 import blocks
 from systems.errors import DivergenceError
 from systems.simulation.diagnosis import CAUSE_KINDS, likely_causes
+from systems.simulation.schedule import restart_instants
 
 __all__ = ['DivergenceGuard', 'VariantsFailedError', 'stall_code',
-           'default_step_budget', 'STEPS_PER_SECOND', 'STALL_EVIDENCE',
-           'GENERIC_STATE_BOUND']
+           'default_step_budget', 'STEPS_PER_SECOND',
+           'STEPS_PER_STOP', 'STALL_EVIDENCE', 'GENERIC_STATE_BOUND']
 
 #: Bound of the states whose block declares none (filters, estimates, a
 #: user's blocks): far beyond any meaningful value.
@@ -57,14 +70,21 @@ GENERIC_STATE_BOUND = 1e9
 #: half the least of the stuck runs (see the module notes).
 STEPS_PER_SECOND = 100_000
 
+#: Allowance of the default step budget for each stop of a run (a sample,
+#: a set-point jump) [steps]: three times the most measured (see the
+#: module notes).
+STEPS_PER_STOP = 20
+
 #: Steps after which the average pace is trusted (and the least default
 #: budget): about a second of computing.
 STALL_EVIDENCE = 10_000
 
 
-def default_step_budget(t0, tf):
-    """The step budget of a run over ``[t0, tf]`` (see the stall rule)."""
-    return max(STALL_EVIDENCE, math.ceil(STEPS_PER_SECOND * (tf - t0)))
+def default_step_budget(t0, tf, stops=0):
+    """The step budget of a run over ``[t0, tf]`` that stops and restarts
+    its solver `stops` times (see the stall rule)."""
+    return max(STALL_EVIDENCE, math.ceil(STEPS_PER_SECOND * (tf - t0)
+                                         + STEPS_PER_STOP * stops))
 
 
 def _parts(loop):
@@ -98,9 +118,14 @@ class DivergenceGuard:
         overriding the blocks' declared ones.
     step_budget : int or None
         Most steps of the run; None for `default_step_budget`.
+    steps : Steps or None, optional
+        The set-point, where given as steps: its jumps are stops of the
+        run, with the samples, for the default budget
+        (`systems.simulation.schedule.restart_instants`).
     """
 
-    def __init__(self, loop, t0, tf, state_bounds, step_budget=None):
+    def __init__(self, loop, t0, tf, state_bounds, step_budget=None,
+                 steps=None):
         bounds = np.full(loop.nstates, GENERIC_STATE_BOUND)
         for block, offset in _parts(loop):
             for state, bound in blocks.declaration(
@@ -114,8 +139,9 @@ class DivergenceGuard:
         self.causes = {kind: likely_causes(loop, kind)
                        for kind in CAUSE_KINDS}
         self.t0, self.span = t0, tf - t0
-        self.budget = (default_step_budget(t0, tf) if step_budget is None
-                       else step_budget)
+        self.budget = step_budget if step_budget is not None else \
+            default_step_budget(t0, tf,
+                                restart_instants(loop, t0, tf, steps).size)
         self.steps, self.started = 0, False
         self.last = None            # (t, x) of the last call
 

@@ -17,9 +17,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+import blocks
 from systems.simulation.diagram.sampling import sampled_blocks
 
-__all__ = ['Schedule', 'schedule', 'SNAP']
+__all__ = ['Schedule', 'schedule', 'restart_instants', 'SNAP']
 
 #: Times closer than this (relative to the run's time scale, at least
 #: 1 s) are one instant [s per s].
@@ -98,6 +99,37 @@ def schedule(diagram, timepts, steps=None, continued=False):
     for j, times in enumerate(instants):
         due[:, j] = _near(every, times, tolerance)
     return Schedule(order, start, every, due, _near(every, jumps, tolerance))
+
+
+def restart_instants(loop, t0, tf, steps=None):
+    """The instants in ``(t0, tf]`` where a run of `loop` stops and
+    restarts: the samples of its sampled blocks and the jumps of `steps`
+    (the set-point, where given as steps), each instant once.
+
+    Parameters
+    ----------
+    loop : InputOutputSystem
+    t0, tf : float
+        The run's span [s].
+    steps : Steps or None
+
+    Returns
+    -------
+    ndarray
+        Increasing times [s].
+    """
+    t0, tf = float(t0), float(tf)
+    tolerance = SNAP * max(1.0, abs(t0), abs(tf))
+    times = [np.zeros(0) if steps is None else steps.jumps(t0, tf)]
+    for block in blocks.leaf_blocks([loop]):
+        timing = blocks.declaration(block).sampling
+        if timing is not None:
+            times.append(timing.instants(t0, tf))
+    every = np.sort(np.concatenate(times))
+    every = every[(every > t0 + tolerance) & (every <= tf + tolerance)]
+    if every.size:
+        every = every[np.concatenate([[True], np.diff(every) > tolerance])]
+    return every
 
 
 def _near(times, among, tolerance):

@@ -4,6 +4,7 @@ Modules, by job:
 
 * `sweep`: `sweep` itself, the checks before the first run;
 * `dispatch`: the runs dispatched as tasks and collected as they finish;
+* `stops`: how a sweep stops: its verdicts, its runs' errors as they are;
 * `tasks`: a task, simulated and measured where it runs;
 * `executors`: concurrent.futures, Dask and Ray (`RayExecutor`);
 * `fingerprint`: record keys, a hash of everything that computes a run;

@@ -13,7 +13,13 @@ depend, at the solver's tolerance, on which variants are integrated
 together) give the same bits.  Whatever stops the sweep
 (a failing executor or submit, the measure, the store, Ctrl-C) stops the
 submitting; the tasks already submitted are collected (Ctrl-C cancels
-them), and the error says how many runs finished, all of them kept.
+them), and the error says how many runs finished, all of them kept.  An
+error that a run raised (a simulation's error that is no result, the
+measure's) is raised as itself, its own type and message whichever
+executor ran it (`tasks.portable`), the sweep's state in a note and its
+``stopped_sweep``; the sweep's own verdicts (an executor that failed, a
+store that cannot be written, a value no store holds) are
+`IncompleteSweepError` and `MeasureError`.
 """
 
 import concurrent.futures as cf
@@ -23,6 +29,7 @@ import warnings
 
 from systems.errors import IncompleteSweepError, MeasureError
 from systems.sweeps.records import make_record, measure_name, storable
+from systems.sweeps.stops import Halt, Raised
 from systems.sweeps.store import Claim, Result, StoreError
 from systems.sweeps.tasks import (
     Crashed,
@@ -31,6 +38,7 @@ from systems.sweeps.tasks import (
     MeasureFailed,
     Shipped,
     Task,
+    received,
     run_shipped,
     run_task,
 )
@@ -138,8 +146,7 @@ class Dispatch:
             if self.bar is not None:
                 self.bar.close()
         if self.stop is not None:
-            cause, error, kind, extra = self.stop
-            raise self._stopped(cause, kind, extra) from error
+            self.stop.raise_it(self._finished(), self.total, self._where)
         missing = [key for key in self.keys if key not in self.results]
         if missing:                       # never a silent gap
             raise RuntimeError(f"sweep: {len(missing)} runs neither done "
@@ -225,7 +232,8 @@ class Dispatch:
                     [dict(self.variants[index]) for _, index in runs],
                     plan.timepts, plan.v, plan.estimates, plan.options,
                     self.batch_size)
-        if here or self.pool.local:
+        remote = not (here or self.pool.local)
+        if not remote:
             future = cf.Future()
             future.set_result(run_task(task))
         else:
@@ -237,7 +245,7 @@ class Dispatch:
                 self._halt(f"the executor refused a task ({_named(error)})",
                            error)
                 return
-        self.pending[future] = (plan, runs)
+        self.pending[future] = (plan, runs, remote)
         if future.done():
             self._collect(future)
 
@@ -265,7 +273,7 @@ class Dispatch:
                 self._count(result)
 
     def _collect(self, future):
-        plan, runs = self.pending.pop(future)
+        plan, runs, remote = self.pending.pop(future)
         if future.cancelled():
             return
         try:
@@ -275,7 +283,7 @@ class Dispatch:
                        error)
             return
         for (key, index), outcome in zip(runs, outcomes, strict=True):
-            self._take(plan, key, index, outcome)
+            self._take(plan, key, index, outcome, remote)
         self._release([key for key, _ in runs])
 
     def _release(self, keys):
@@ -285,23 +293,25 @@ class Dispatch:
             self._halt(f"the store could not be written ({_named(error)})",
                        error)
 
-    def _take(self, plan, key, index, outcome):
-        """Store one run's outcome, or stop the sweep for it."""
+    def _take(self, plan, key, index, outcome, remote=False):
+        """Store one run's outcome, or stop the sweep for it (`remote`:
+        it comes from the executor's worker)."""
         where = f"loop '{plan.name}', variant {index}"
         name = measure_name(self.measure)
         if isinstance(outcome, MeasureFailed):
-            self._halt(f"the measure {name} raised {_named(outcome.error)} "
-                       f"on {where} (nothing is stored for that run)",
-                       outcome.error, MeasureError, measure=name,
-                       loop=plan.name, index=index, value=None,
-                       remote_traceback=outcome.traceback)
+            self._raised(Raised(
+                f"the measure {name} raised it on {where} (nothing is "
+                "stored for that run)", received(outcome.error), plan.name,
+                index,
+                outcome.traceback if remote else None))
             return
         if isinstance(outcome, Crashed):
-            self._halt(f"the simulation of {where} raised "
-                       f"{_named(outcome.error)}, which is no "
-                       "DivergenceError or SimulationError and so no result "
-                       "(a bug in a block?): nothing is stored for that run",
-                       outcome.error, remote_traceback=outcome.traceback)
+            self._raised(Raised(
+                f"the simulation of {where} raised it, which is no "
+                "DivergenceError or SimulationError and so no result (a "
+                "bug in a block?): nothing is stored for that run",
+                received(outcome.error), plan.name, index,
+                outcome.traceback if remote else None))
             return
         if isinstance(outcome, Finished):
             try:
@@ -340,10 +350,11 @@ class Dispatch:
                 for p in self.plans for index, key in enumerate(p.keys)
                 if key in self.results]
 
-    def _where(self):
+    def _where(self, held="this error's records"):
+        """Where the finished runs are: in the store, else `held`."""
         if self.store.path is None:
-            return ("they are in this error's records (give sweep a store "
-                    "to resume instead of starting over)")
+            return (f"they are in {held} (give sweep a store to resume "
+                    "instead of starting over)")
         return (f"they are stored in '{self.store.path}': calling sweep "
                 "again with the same arguments resumes, without redoing them")
 
@@ -351,21 +362,16 @@ class Dispatch:
         return (f"sweep: {len(self._finished())} of {self.total} runs "
                 f"finished; {self._where()}")
 
-    def _stopped(self, cause, kind, extra):
-        finished = self._finished()
-        error = (kind or IncompleteSweepError)(
-            f"sweep stopped after {len(finished)} of {self.total} runs "
-            f"finished: {cause}; {self._where()}", len(finished),
-            self.total, finished)
-        for name, value in extra.items():
-            setattr(error, name, value)
-        return error
-
     def _halt(self, cause, error, kind=None, **extra):
         """Stop submitting; the first cause is raised at the end, once the
         tasks submitted (a few) have given their runs."""
         if self.stop is None:
-            self.stop = (cause, error, kind, extra)
+            self.stop = Halt(cause, error, kind, extra)
+
+    def _raised(self, raised):
+        """`_halt` for an error a run raised (`stops.Raised`)."""
+        if self.stop is None:
+            self.stop = raised
 
 
 def _progress_bar(total, initial, enabled):

@@ -25,6 +25,11 @@ depends on (`run_keys`):
   version number stays fixed while the source changes), the versions of
   Python, python-control, numpy and scipy.
 
+Nothing else: a key is a function of what computes the run, the same in
+a fresh process and before and after any sweep on any executor (a class
+counts by its methods and attributes, not by what pickling caches on it,
+`blocks.identity`), so that the same sweep called again computes nothing.
+
 Values compare as data here (``30`` and ``30.0`` alike, lists as
 arrays), mappings by sorted items, objects by their class and
 attributes.  Module-level lists, dicts, sets and instances of installed

@@ -169,9 +169,7 @@ def open_store(path, readonly=False):
     connection = None
     try:
         connection = _connect(path)
-        if connection.execute('SELECT COUNT(*) FROM sqlite_master'
-                              ).fetchone()[0] == 0:
-            connection.executescript(TABLES)
+        connection.executescript(TABLES)     # what is missing, if any
     except sqlite3.Error as error:
         if connection is not None:
             connection.close()

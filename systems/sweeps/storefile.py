@@ -1,7 +1,12 @@
 """A sweep store's file: its format, and what a given file is, read-only.
 
 The format: the tables (`TABLES`), a study's runs (`Member`) and a
-record's result (`Result`, `decode_result`).
+record's result (`Result`, `decode_result`).  One record per key
+(``records``' primary key), one member per run of a study (a loop and a
+variant: ``member_runs``, a unique index): a store never holds two
+records for one run of one study, and `load_records` has none to drop.
+The script only adds what is missing, so that a writer applies it to
+every store it opens.
 
 Before `systems.sweeps.store` writes anything or sets any pragma, it looks at
 the file read-only: `kind` reads its first bytes (a JSON-lines record
@@ -45,6 +50,8 @@ CREATE TABLE IF NOT EXISTS members (study TEXT NOT NULL,
     variant INTEGER NOT NULL, key TEXT NOT NULL, label TEXT,
     factors TEXT NOT NULL, params TEXT NOT NULL,
     PRIMARY KEY (study, position));
+CREATE UNIQUE INDEX IF NOT EXISTS member_runs ON members (study, loop,
+    variant);
 CREATE TABLE IF NOT EXISTS records (key TEXT PRIMARY KEY,
     ok INTEGER NOT NULL CHECK (ok IN (0, 1)), error TEXT, metrics TEXT,
     path TEXT NOT NULL, seconds REAL, host TEXT, pid INTEGER,
@@ -57,7 +64,8 @@ INSERT OR IGNORE INTO meta VALUES ('schema', '{schema}');
 COMMIT;
 """
 
-#: The script that makes a new store's tables.
+#: The script that makes a new store's tables and indexes (and adds the
+#: missing ones to an older store of the same schema).
 TABLES = _SCRIPT.format(format=FORMAT, schema=SCHEMA)
 
 

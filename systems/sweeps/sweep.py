@@ -179,16 +179,23 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         a file that is not a store or cannot be written (`StoreError`), a
         loop or measure that cannot be keyed (`FingerprintError`) or sent
         to the executor's workers.
+    Exception
+        The error a run raised, as itself (its own type and message,
+        whichever executor ran it): a simulation's error that is not a
+        `SimulationError` (a bug in a block), or the measure's (nothing is
+        stored for that run).  Its ``stopped_sweep``
+        (`systems.errors.StoppedSweep`) and a note say which run, how many
+        finished (all kept), where, and that calling again resumes; from a
+        worker, another note holds the traceback there.
     MeasureError
-        When the measure raises or returns a value that a store cannot
-        hold (nothing is stored for that run).
+        When the measure returns a value that a store cannot hold
+        (nothing is stored for that run).
     IncompleteSweepError
         When the executor fails (a killed worker of a process pool, a
-        failing submit), the store cannot be written, or a simulation
-        raises an error that is not a `SimulationError`; it says how many
+        failing submit) or the store cannot be written; it says how many
         runs finished (all kept), where, and that calling again resumes.
-        A failure to close the store then is its ``close_error`` (and in
-        its notes), never raised in its place.
+        A failure to close the store after any of these is the error's
+        ``close_error`` (and in its notes), never raised in its place.
     KeyboardInterrupt
         Ctrl-C, every finished run kept.
     """

@@ -9,11 +9,15 @@ one loop, with everything they share) into outcomes, one per variant:
 machine; nothing stored).  It runs in the sweeping process or in a worker,
 has no side effect (a task given twice, as Dask does after a worker died,
 gives the same outcomes).  `simulation_route` says which route it takes,
-as `systems.simulation.routes.choose` decides for `simulate`.
+as `systems.simulation.routes.choose` decides for `simulate`.  In a worker
+(`run_shipped`) each thread unpickles its own loop, and an outcome's
+error goes back as itself (`portable`: its type, message and
+attributes), whatever its constructor takes.
 """
 
 import hashlib
 import pickle
+import threading
 import time
 import traceback
 from collections import OrderedDict
@@ -21,12 +25,13 @@ from typing import NamedTuple
 
 import cloudpickle
 
-from systems.errors import SimulationError
+from systems.errors import SimulationError, restore
 from systems.simulation.routes import choice
 from systems.simulation.simulator import simulate, simulate_batch
 
 __all__ = ['Task', 'Finished', 'Failed', 'MeasureFailed', 'Crashed',
-           'run_task', 'Shipped', 'ship', 'run_shipped', 'simulation_route']
+           'run_task', 'Shipped', 'ship', 'run_shipped', 'portable',
+           'received', 'simulation_route']
 
 
 def simulation_route(loop, options):
@@ -170,38 +175,111 @@ def ship(loop, measure):
     return hashlib.sha256(payload).hexdigest(), payload
 
 
-#: Loops and measures a worker has unpickled, by digest (few: a sweep
-#: has a loop or two).
-_UNPICKLED = OrderedDict()
+#: Per thread of a worker, the loops and measures it has unpickled, by
+#: digest (few: a sweep has a loop or two).  Each thread its own: a
+#: python-control system holds the parameters of the run it simulates
+#: (``_current_params``), so that two threads simulating one loop object
+#: (a thread pool, a Dask worker of several threads) would run with each
+#: other's parameters.
+_LOCAL = threading.local()
 _KEEP = 8
 
 
+def _unpickled():
+    cache = getattr(_LOCAL, 'unpickled', None)
+    if cache is None:
+        cache = _LOCAL.unpickled = OrderedDict()
+    return cache
+
+
 def run_shipped(shipped):
-    """`run_task` in a worker, its loop unpickled once per worker."""
-    pair = _UNPICKLED.pop(shipped.digest, None)
+    """`run_task` in a worker, its loop unpickled once per worker thread.
+
+    It raises nothing of its own: a loop or measure that cannot be
+    unpickled there (a module the worker cannot import, say) is each
+    run's `Crashed` outcome, so that whatever a future of it raises is
+    the executor's own failure (a worker lost, a pool broken).
+    """
+    cache = _unpickled()
+    pair = cache.pop(shipped.digest, None)
     if pair is None:
-        pair = pickle.loads(shipped.payload)
-    _UNPICKLED[shipped.digest] = pair
-    while len(_UNPICKLED) > _KEEP:
-        _UNPICKLED.popitem(last=False)
+        try:
+            pair = pickle.loads(shipped.payload)
+        except Exception as error:
+            crashed = Crashed(error, traceback.format_exc())
+            return [_sendable(crashed)] * len(shipped.task.variants)
+    cache[shipped.digest] = pair
+    while len(cache) > _KEEP:
+        cache.popitem(last=False)
     loop, measure = pair
     outcomes = run_task(shipped.task._replace(loop=loop, measure=measure))
     return [_sendable(outcome) for outcome in outcomes]
 
 
 def _sendable(outcome):
-    """An outcome whose error survives the way back to the caller.
-
-    An exception that does not unpickle (a constructor with other
-    arguments, say) would fail the whole task there; it is sent as a
-    RuntimeError with its type and message instead.
-    """
+    """An outcome whose error reaches the caller as itself (`portable`)."""
     if not isinstance(outcome, MeasureFailed | Crashed):
         return outcome
+    return outcome._replace(error=portable(outcome.error))
+
+
+class _Portable:
+    """An error that pickles by its class, arguments and attributes
+    (cloudpickled: a class defined in a notebook travels too), and
+    unpickles as that error (`systems.errors.restore`); not pickled (a
+    thread pool's), `received` gives the error itself."""
+
+    def __init__(self, payload, error):
+        self.payload, self.error = payload, error
+
+    def __reduce__(self):
+        return _unpacked, (self.payload,)
+
+
+def received(error):
+    """An outcome's error as the sweeping process raises it: `portable`'s
+    stand-in, where no pickling made it the error again, as the error."""
+    return error.error if isinstance(error, _Portable) else error
+
+
+def _unpacked(payload):
+    return restore(*pickle.loads(payload))
+
+
+def _picklable(state):
+    """The attributes of an error that cloudpickle can send."""
+    kept = {}
+    for name, value in state.items():
+        try:
+            cloudpickle.dumps(value)
+        except Exception:
+            continue
+        kept[name] = value
+    return kept
+
+
+def portable(error):
+    """`error`, or a stand-in that unpickles as it: the same type, message
+    and attributes.
+
+    The standard pickle rebuilds an exception by calling its class with
+    its ``args``, which fails (or changes the message) where the
+    constructor takes other arguments; such an error travels as its class,
+    ``args`` and attributes instead (attributes that cannot be pickled
+    left out).  Only an error whose class itself cannot be sent becomes a
+    RuntimeError naming it.
+    """
     try:
-        pickle.loads(pickle.dumps(outcome.error))
+        back = pickle.loads(pickle.dumps(error))
+        if type(back) is type(error) and str(back) == str(error):
+            return error
     except Exception:
-        error = outcome.error
-        return outcome._replace(error=RuntimeError(
-            f"{type(error).__module__}.{type(error).__qualname__}: {error}"))
-    return outcome
+        pass
+    try:
+        payload = cloudpickle.dumps(
+            (type(error), error.args, _picklable(vars(error))))
+        _unpacked(payload)
+        return _Portable(payload, error)
+    except Exception:
+        return RuntimeError(f"{type(error).__module__}."
+                            f"{type(error).__qualname__}: {error}")

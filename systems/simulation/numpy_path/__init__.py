@@ -25,6 +25,7 @@ Modules, by job:
 * `inputs`: time points, inputs, initial states, interpolation;
 * `evaluate`: block evaluation on floats (one run's right-hand side);
 * `columns`: block evaluation over columns (time points, variants);
+* `scalar_calls`: kernels that call ``math`` refused, naming them;
 * `jacobian`: the Jacobian's structure, bands, finite differences;
 * `stepping`: the stepping loop and its step check;
 * `results`: outputs rebuilt, `TimeResponseData`;

@@ -35,6 +35,7 @@ from systems.simulation.numpy_path.jacobian import (
     structure,
 )
 from systems.simulation.numpy_path.results import rebuild, response
+from systems.simulation.numpy_path.scalar_calls import check_kernels
 from systems.simulation.numpy_path.stepping import (
     SOLVE_IVP_ONLY,
     not_finite,
@@ -91,6 +92,11 @@ def numpy_loop(loop):
         Where the numpy path cannot apply (not an interconnect, discrete
         time, a block with overridden internals); ``reason`` says which.
         Simulate such a loop with `control.input_output_response`.
+    systems.errors.ScalarKernelError
+        A `ValueError`, for a block whose kernel calls a function of
+        ``math`` (which takes one number: the numpy path calls kernels on
+        arrays), naming the block and the call
+        (`systems.simulation.numpy_path.scalar_calls`).
     """
     try:
         analysis = _ANALYSED.get(loop)
@@ -100,6 +106,7 @@ def numpy_loop(loop):
         else None
     if analysis is None or analysis.maps != maps:
         diagram = Diagram.of(loop)
+        check_kernels(loop)
         analysis = _Analysis(maps, diagram, structure(diagram))
         try:
             _ANALYSED[loop] = analysis

@@ -23,7 +23,11 @@ path).  The choice is a `ChosenRoute`, which runs itself.
 import warnings
 from typing import NamedTuple
 
-from systems.errors import KernelCompileError, RouteNotApplicableError
+from systems.errors import (
+    KernelCompileError,
+    RouteNotApplicableError,
+    closest_names,
+)
 from systems.simulation.compiled import codegen
 from systems.simulation.routes import registry
 from systems.simulation.routes.base import warn_slower
@@ -85,6 +89,8 @@ def _check(method, path):
     if method is not None and not isinstance(method, str):
         raise TypeError(f"solve_ivp_method must be a method's name or "
                         f"None, got {method!r}")
+    if method is not None and method not in registry.method_names():
+        raise ValueError(_unknown_method(method))
     owner = next((r for r in registry.REGISTRY if method in r.names), None)
     if owner is not None and path not in ('auto', owner.path):
         raise ValueError(f"{method} runs on the {owner.path} path only, not "
@@ -95,6 +101,22 @@ def _check(method, path):
         raise ValueError(f"the compiled path offers {' and '.join(offered)} "
                          f"only, not {method!r}")
     return owner
+
+
+def _unknown_method(method):
+    """The message refusing an unknown ``solve_ivp_method``."""
+    close = closest_names(method, registry.method_names())
+    hint = f" (did you mean {' or '.join(map(repr, close))}?)" \
+        if close else ''
+    paths = {}
+    for route in registry.REGISTRY:
+        paths.setdefault(route.path, []).extend(route.names)
+    offered = ', '.join(f"{' or '.join(map(repr, names))} (the {path} "
+                        "path)" for path, names in paths.items() if names)
+    return (f"unknown solve_ivp_method {method!r}{hint}: give None (the "
+            f"fastest route here), {offered}, or a method of scipy's "
+            f"solve_ivp ({', '.join(map(repr, registry.SOLVE_IVP_METHODS))}"
+            "; the numpy path); names are case-sensitive")
 
 
 def choose(loop, solve_ivp_method=None, path='auto', *, warn=True,
@@ -119,7 +141,10 @@ def choose(loop, solve_ivp_method=None, path='auto', *, warn=True,
     ------
     ValueError
         For a path or route that does not apply (saying why), an unknown
-        path, or a compiled solver asked for off the compiled path.
+        path, a compiled solver asked for off the compiled path, or a
+        method none of the routes has (listing the valid names and
+        suggesting the closest: ``'lsoda'`` -> ``'LSODA'``), before
+        anything runs.
     """
     owner = _check(solve_ivp_method, path)
     claimed = registry.claimed()

@@ -10,7 +10,8 @@ from systems.simulation.routes.odeint import ODEINT
 from systems.simulation.routes.python_control import PYTHON_CONTROL
 from systems.simulation.routes.solve_ivp import SOLVE_IVP
 
-__all__ = ['REGISTRY', 'named', 'claimed', 'compiled_runner']
+__all__ = ['REGISTRY', 'SOLVE_IVP_METHODS', 'named', 'claimed',
+           'method_names', 'compiled_runner']
 
 #: The routes, from the fastest.
 REGISTRY = (
@@ -30,9 +31,20 @@ def named(name):
                      f"{[route.name for route in REGISTRY]}")
 
 
+#: The methods of `scipy.integrate.solve_ivp` by name (its ``METHODS``),
+#: which the routes without names of their own run.
+SOLVE_IVP_METHODS = ('RK45', 'RK23', 'DOP853', 'Radau', 'BDF', 'LSODA')
+
+
 def claimed():
     """The ``solve_ivp_method`` names routes claim for themselves."""
     return {name for route in REGISTRY for name in route.names}
+
+
+def method_names():
+    """Every ``solve_ivp_method`` name a run takes: the routes' own
+    (``'CVODE'``, ``'odeint'``), then `SOLVE_IVP_METHODS`."""
+    return (*sorted(claimed()), *SOLVE_IVP_METHODS)
 
 
 def compiled_runner(loop, route=None):

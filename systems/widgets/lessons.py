@@ -1,12 +1,4 @@
-"""Sliders for the notebooks: one parameter, one figure, redrawn.
-
-Each ``*_explorer`` function builds a figure for one lesson and returns an
-`Explorer`: ``explorer.update(value)`` simulates again with `simulate`
-(the toolbox's fastest path) and redraws the figure's lines in place;
-`interact` puts a slider (ipywidgets) in front of it.  Without ipywidgets
-(or headless) `interact` shows the figure at the slider's first value,
-so a notebook runs anywhere; the tests call `update` directly.  Each
-slider's readout shows the decimals of its step (`readout_format`).
+"""The explorers of notebooks 01 to 04: one lesson's parameter each.
 
 * `reference_speed_explorer` (notebook 01): the reference model's speed
   against the current peaks it takes;
@@ -16,17 +8,12 @@ slider's readout shows the decimals of its step (`readout_format`).
   against the Lyapunov function V2 (which rises as the loop slows);
 * `drive_limit_explorer` and `sensor_noise_explorer` (notebook 04): the
   drive's voltage limit and the angle sensor's noise.
+
+Each slider's range is one where every run completes (see each
+explorer's docstring for where it stops, and why).
 """
 
-import io
-import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from decimal import Decimal
-
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.figure import Figure
 
 from blocks import angle_sensor
 from systems.analysis.metrics import metrics
@@ -35,143 +22,11 @@ from systems.loops.parameters import NOMINAL_PHYSICAL, plant_parameters
 from systems.loops.scenarios import setpoint_steps
 from systems.loops.signals import signal, signals_of
 from systems.simulation.simulator import simulate
+from systems.widgets.base import Slider, drawn_explorer, rescale, stacked_axes
 
-__all__ = ['Explorer', 'Slider', 'readout_format', 'interact',
-           'reference_speed_explorer',
-           'payload_explorer', 'current_loop_explorer',
-           'drive_limit_explorer', 'sensor_noise_explorer', 'PNG_DPI',
-           'NOISE_HOLD', 'NOISE_WINDOW']
-
-#: Resolution of the rendered figures [dots per inch].
-PNG_DPI = 100
-
-
-def readout_format(step):
-    """The format that shows a slider's value to the decimals of `step`.
-
-    ``readout_format(0.001)`` is ``'.3f'``, ``readout_format(0.25)`` is
-    ``'.2f'`` and ``readout_format(2.0)`` is ``'.0f'``: two values one
-    step apart never read the same.
-    """
-    exponent = Decimal(repr(float(step))).normalize().as_tuple().exponent
-    return f'.{max(0, -exponent)}f'
-
-
-@dataclass(frozen=True)
-class Slider:
-    """A slider's range: ``min <= value <= max`` in steps of `step`.
-
-    Its `readout_format` shows the value to the decimals of the step.
-    """
-
-    description: str
-    min: float
-    max: float
-    step: float
-    value: float
-
-    @property
-    def readout_format(self):
-        """Format of the value's readout (`readout_format` of the step)."""
-        return readout_format(self.step)
-
-
-@dataclass
-class Explorer:
-    """A figure that one parameter redraws.
-
-    Attributes
-    ----------
-    figure : Figure
-        The figure; its lines are updated in place.
-    slider : Slider
-        The parameter's range and first value.
-    draw : callable
-        ``draw(value)``: simulate and set the lines' data and the titles.
-    value : float
-        The value last drawn.
-    png : bytes
-        The figure for that value, rendered as PNG (what `interact` shows).
-    redraw_time : float
-        Seconds the last `update` took: simulations and rendering.
-    """
-
-    figure: Figure
-    slider: Slider
-    draw: Callable = field(repr=False)
-    value: float = np.nan
-    png: bytes = field(default=b'', repr=False)
-    redraw_time: float = np.nan
-
-    def update(self, value):
-        """Simulate for `value`, redraw and render; returns the figure."""
-        tic = time.perf_counter()
-        self.draw(float(value))
-        buffer = io.BytesIO()
-        self.figure.savefig(buffer, format='png', dpi=PNG_DPI)
-        self.png = buffer.getvalue()
-        self.value, self.redraw_time = float(value), time.perf_counter() - tic
-        return self.figure
-
-
-def _explorer(fig, slider, draw):
-    # Shown by `interact` (or the output widget), not inline twice.
-    plt.close(fig)
-    explorer = Explorer(fig, slider, draw)
-    explorer.update(slider.value)
-    return explorer
-
-
-def interact(explorer):
-    """A slider in front of the explorer's figure, or the figure alone.
-
-    Returns the ipywidgets box (slider and output) that a notebook cell
-    shows; without ipywidgets, the figure at the slider's first value.
-    """
-    try:
-        import ipywidgets as widgets
-        from IPython.display import Image, clear_output, display
-    except ImportError:
-        return explorer.figure
-    spec = explorer.slider
-    slider = widgets.FloatSlider(
-        value=spec.value, min=spec.min, max=spec.max, step=spec.step,
-        readout_format=spec.readout_format,
-        description=spec.description, continuous_update=False,
-        style={'description_width': 'initial'},
-        layout=widgets.Layout(width='60%'))
-    out = widgets.Output()
-
-    def show():
-        with out:
-            clear_output(wait=True)
-            display(Image(data=explorer.png, format='png'))
-
-    def changed(change):
-        explorer.update(change['new'])
-        show()
-
-    slider.observe(changed, names='value')
-    show()
-    return widgets.VBox([slider, out])
-
-
-def _axes(nrows, height=2.6, title=None):
-    fig, axes = plt.subplots(nrows, 1, sharex=True, squeeze=False,
-                             figsize=(8, height * nrows),
-                             layout='constrained')
-    for ax in axes.flat:
-        ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel('time $t$ [s]')
-    if title:
-        fig.suptitle(title)
-    return fig, axes[:, 0]
-
-
-def _rescale(*axes):
-    for ax in axes:
-        ax.relim()
-        ax.autoscale_view()
+__all__ = ['reference_speed_explorer', 'payload_explorer',
+           'current_loop_explorer', 'drive_limit_explorer',
+           'sensor_noise_explorer', 'NOISE_HOLD', 'NOISE_WINDOW']
 
 
 def reference_speed_explorer():
@@ -183,8 +38,8 @@ def reference_speed_explorer():
     """
     loop = adaptive_loop(monitor=False)
     timepts, v = setpoint_steps([1.0, 2.5], 2.0)
-    fig, (angle, current) = _axes(2, title='Reference model speed against '
-                                  'the current it takes')
+    fig, (angle, current) = stacked_axes(2, title='Reference model speed '
+                                         'against the current it takes')
     angle.plot(timepts, v, ':', color='0.5', label='set-point $v$')
     yr, = angle.plot([], [], 'k--', linewidth=1, label='reference $y_r$')
     theta, = angle.plot([], [], label=r'arm angle $\theta$', alpha=0.8)
@@ -205,13 +60,13 @@ def reference_speed_explorer():
         i.set_data(resp.time, o['i'])
         k = int(np.argmax(np.abs(o['i'])))
         peak.set_data([resp.time[k]], [o['i'][k]])
-        _rescale(angle, current)
+        rescale(angle, current)
         current.set_title(f'reference model at {w:g} rad/s (settles in '
                           f'about {6 / w:.2g} s): peak current '
                           f'{abs(o["i"][k]):.1f} A', fontsize='medium')
 
-    return _explorer(fig, Slider('reference speed w [rad/s]', 1.0, 12.0,
-                                 0.5, 4.0), draw)
+    return drawn_explorer(fig, Slider('reference speed w [rad/s]', 1.0,
+                                      12.0, 0.5, 4.0), draw)
 
 
 def payload_explorer():
@@ -223,7 +78,7 @@ def payload_explorer():
     """
     loops = {'PID': pid_loop(), 'adaptive': adaptive_loop(monitor=False)}
     timepts, v = setpoint_steps([0.5, 0.0], 3.0)
-    fig, (ax,) = _axes(1, height=3.5)
+    fig, (ax,) = stacked_axes(1, height=3.5)
     ax.plot(timepts, v, ':', color='0.5', label='set-point $v$')
     lines = {name: ax.plot([], [], label=name)[0] for name in loops}
     ax.set(ylabel=r'angle $\theta$ [rad]', ylim=(-0.3, 0.8),
@@ -237,7 +92,8 @@ def payload_explorer():
             lines[name].set_data(resp.time, signal(resp, 'theta'))
         ax.set_title(f'small step, payload x{factor:g}')
 
-    return _explorer(fig, Slider('payload x', 0.0, 3.0, 0.25, 1.0), draw)
+    return drawn_explorer(fig, Slider('payload x', 0.0, 3.0, 0.25, 1.0),
+                          draw)
 
 
 def current_loop_explorer():
@@ -250,8 +106,9 @@ def current_loop_explorer():
     """
     loop = adaptive_loop()
     timepts, v = setpoint_steps([1.0], 8.0)
-    fig, (lyapunov, error) = _axes(2, title='Current loop gain $k_p$ '
-                                   'against the Lyapunov function $V_2$')
+    fig, (lyapunov, error) = stacked_axes(
+        2, title='Current loop gain $k_p$ against the Lyapunov function '
+        '$V_2$')
     V, = lyapunov.plot([], [], label='$V_2$ (0 with an ideal current)')
     e, = error.plot([], [], color='tab:purple',
                     label=r'tracking error $\theta - y_r$')
@@ -266,14 +123,14 @@ def current_loop_explorer():
         _, o = signals_of(resp)
         V.set_data(resp.time, o['V'])
         e.set_data(resp.time, o['theta'] - o['yr'])
-        _rescale(lyapunov, error)
+        rescale(lyapunov, error)
         lyapunov.set_title(
             f'kp = {kp:g} V/A (current loop time constant L/kp = '
             f'{1e3 * NOMINAL_PHYSICAL["L"] / kp:.3g} ms): largest V2 '
             f'{np.max(o["V"]):.2g}', fontsize='medium')
 
-    return _explorer(fig, Slider('current loop kp [V/A]', 1.5, 30.0, 0.5,
-                                 25.0), draw)
+    return drawn_explorer(fig, Slider('current loop kp [V/A]', 1.5, 30.0,
+                                      0.5, 25.0), draw)
 
 
 def drive_limit_explorer():
@@ -287,8 +144,8 @@ def drive_limit_explorer():
     loops = {'adaptive': adaptive_loop(monitor=False), 'PID': pid_loop()}
     heavy = plant_parameters(M0=3 * NOMINAL_PHYSICAL['M0'])
     timepts, v = setpoint_steps([2.5, 0.0], 3.0)
-    fig, (error, voltage) = _axes(2, title='Drive voltage limit, three '
-                                  'times the payload')
+    fig, (error, voltage) = stacked_axes(2, title='Drive voltage limit, '
+                                         'three times the payload')
     errors = {name: error.plot([], [], label=name)[0] for name in loops}
     voltages = {name: voltage.plot([], [], label=name, alpha=0.8)[0]
                 for name in loops}
@@ -311,14 +168,14 @@ def drive_limit_explorer():
             iae[name] = metrics(resp)['iae']
         for line, sign in zip(limits, (1, -1), strict=True):
             line.set_ydata([sign * u_max] * 2)
-        _rescale(error, voltage)
+        rescale(error, voltage)
         voltage.set_ylim(-1.3 * u_max, 1.3 * u_max)
         error.set_title(f'u_max = {u_max:g} V: IAE ' + ', '.join(
             f'{name} {value:.3f} rad s' for name, value in iae.items()),
             fontsize='medium')
 
-    return _explorer(fig, Slider('drive limit u_max [V]', 24.0, 60.0, 2.0,
-                                 24.0), draw)
+    return drawn_explorer(fig, Slider('drive limit u_max [V]', 24.0, 60.0,
+                                      2.0, 24.0), draw)
 
 
 #: The noise explorer's hold and the window it measures the command's
@@ -342,7 +199,7 @@ def sensor_noise_explorer():
              'PID': pid_loop(sensor=sensor)}
     timepts = np.arange(0, NOISE_HOLD + 1e-9, 0.005)
     start, end = NOISE_WINDOW
-    fig, axes = _axes(2, title='Angle noise in the current command')
+    fig, axes = stacked_axes(2, title='Angle noise in the current command')
     commands = {name: ax.plot([], [], linewidth=0.8,
                               label=f'{name}: $i_{{ref}}$')[0]
                 for ax, name in zip(axes, loops, strict=True)}
@@ -361,7 +218,7 @@ def sensor_noise_explorer():
             commands[name].set_data(resp.time, command)
             settled = (resp.time >= start) & (resp.time <= end)
             spread[name] = np.std(command[settled])
-            _rescale(ax)
+            rescale(ax)
         axes[0].set_title(f'noise_std = {noise_std:g} rad; std of i_ref '
                           f'over {start:g}-{end:g} s (settled): '
                           + ', '.join(
@@ -369,5 +226,5 @@ def sensor_noise_explorer():
                               for name, value in spread.items()),
                           fontsize='medium')
 
-    return _explorer(fig, Slider('angle noise std [rad]', 0.0, 0.01, 0.001,
-                                 0.002), draw)
+    return drawn_explorer(fig, Slider('angle noise std [rad]', 0.0, 0.01,
+                                      0.001, 0.002), draw)
