@@ -23,7 +23,7 @@ from .protocol import Block, declaration
 
 __all__ = ['ParameterClashError', 'ParameterCaseWarning', 'BlockNameError',
            'check_parameter_clashes', 'check_block_names', 'leaf_blocks',
-           'parameter_names', 'own_params', 'prefixed']
+           'parameter_names', 'own_params', 'prefixed', 'same_value']
 
 
 def _way_out(names, fixed):
@@ -192,7 +192,9 @@ def parameter_names(system):
     return names
 
 
-def _equal(a, b):
+def same_value(a, b):
+    """True where two parameter values are equal (arrays element-wise;
+    values that are no numbers by ``==``)."""
     try:
         return bool(np.array_equal(np.asarray(a, dtype=float),
                                    np.asarray(b, dtype=float)))
@@ -248,7 +250,7 @@ def check_parameter_clashes(systems, fixed=()):
                     name, first.name, other.name,
                     f"and not declared shared by {' and '.join(unshared)}",
                     fixed)
-            if not _equal(first.params[name], other.params[name]):
+            if not same_value(first.params[name], other.params[name]):
                 raise ParameterClashError(
                     name, first.name, other.name,
                     f"with different values ({first.params[name]!r} and "

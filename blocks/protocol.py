@@ -297,14 +297,8 @@ class Block(ct.NonlinearIOSystem):
             if updfcn is not None or outfcn is not None:
                 raise TypeError(f"block '{name}': give a kernel or "
                                 "updfcn/outfcn, not both")
-            mapping = dict(kernel_params or {})
-            names = tuple(mapping.get(k, k) for k in kernel.params)
-            missing = [n for n in names if n not in params]
-            if missing:
-                raise ValueError(f"block '{name}': the kernel takes "
-                                 f"parameters {missing} that params lacks")
-            self._check_kernel(kernel, states, inputs, outputs, name)
-            check_identity(kernel, name)
+            names = self._kernel_names(kernel, kernel_params, params,
+                                       states, inputs, outputs, name)
             updfcn, outfcn = _wrappers(kernel, lambda p: kernel.pack(
                 [p[n] for n in names]), len(states), len(outputs), name)
             declared = kernel.feedthrough if feedthrough is None \
@@ -359,14 +353,8 @@ class Block(ct.NonlinearIOSystem):
         states = list(states or [])
         names = ()
         if law is None and kernel is not None:
-            mapping = dict(kernel_params or {})
-            names = tuple(mapping.get(k, k) for k in kernel.params)
-            missing = [n for n in names if n not in params]
-            if missing:
-                raise ValueError(f"block '{name}': the kernel takes "
-                                 f"parameters {missing} that params lacks")
-            self._check_kernel(kernel, states, inputs, outputs, name)
-            check_identity(kernel, name)
+            names = self._kernel_names(kernel, kernel_params, params,
+                                       states, inputs, outputs, name)
             law = DiscreteKernelLaw(kernel, names, len(states), len(outputs),
                                     name)
         elif law is None:
@@ -411,6 +399,22 @@ class Block(ct.NonlinearIOSystem):
             construction=dict(construction or {}), kernel=None,
             kernel_params=names, causes=tuple(causes), vectorized=True,
             sampling=timing, law=law)
+
+    @classmethod
+    def _kernel_names(cls, kernel, kernel_params, params, states, inputs,
+                      outputs, name):
+        """The block's names of its kernel's parameters, in the kernel's
+        order (`kernel_params` maps a kernel's name to the block's), the
+        kernel checked against the block's signals and its identity."""
+        mapping = dict(kernel_params or {})
+        names = tuple(mapping.get(k, k) for k in kernel.params)
+        missing = [n for n in names if n not in params]
+        if missing:
+            raise ValueError(f"block '{name}': the kernel takes "
+                             f"parameters {missing} that params lacks")
+        cls._check_kernel(kernel, states, inputs, outputs, name)
+        check_identity(kernel, name)
+        return names
 
     @staticmethod
     def _check_kernel(kernel, states, inputs, outputs, name):

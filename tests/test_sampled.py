@@ -91,8 +91,10 @@ def test_a_discrete_nlsys_runs_on_the_numpy_path_only():
                             path='numpy', solve_ivp_kwargs=TIGHT)
     np.testing.assert_allclose(resp.outputs['theta'], same.outputs['theta'],
                                atol=1e-9)
-    with pytest.raises(ValueError, match="'pi_d' is sampled with "
-                                         "python-control's functions"):
+    why = ("'pi_d' is sampled with python-control's functions"
+           if compiled.unavailable() is None else
+           "the compiled path does not apply to 'closed_loop' here")
+    with pytest.raises(ValueError, match=why):
         systems.simulate(loop, t, v, path='compiled')
 
 
@@ -501,21 +503,32 @@ def test_the_step_budget_counts_the_steps_of_every_piece(route):
     assert info.value.time < 0.5     # 300 steps: fewer than the samples
 
 
+@pytest.mark.parametrize('route', ROUTES.values(), ids=ROUTES)
 @pytest.mark.parametrize('make', [systems.adaptive_loop, systems.pid_loop])
-def test_a_fast_sampled_run_is_no_stall(make):
+def test_a_fast_sampled_run_is_no_stall(make, route):
     """Each sample restarts the solver (a few steps at order 1): the
     default budget allows for every stop, so a healthy loop sampled at
-    10 kHz completes, where the continuous pace alone stops it early."""
-    from systems.simulation import guard
+    10 kHz completes on every route."""
     from systems.simulation.schedule import restart_instants
     loop = make(digital=1e-4)
     t, v = systems.setpoint_steps([1.0, 0.5], 0.25)
     stops = restart_instants(loop, t[0], t[-1], v)
     assert stops.size == 5000       # the samples; the jump is one of them
-    response = systems.simulate(loop, t, v)
+    response = systems.simulate(loop, t, v, **route)
     assert np.isfinite(response.outputs).all()
+
+
+@pytest.mark.parametrize('make', [systems.adaptive_loop, systems.pid_loop])
+@pytest.mark.skipif(routes.named('CVODE').missing() is not None,
+                    reason='CVODE is unavailable here')
+def test_cvode_needs_the_allowance_per_sample(make):
+    """On CVODE (it restarts at order 1 at each sample) the continuous
+    pace alone would stop the same healthy 10 kHz run early: the
+    allowance per stop is what lets it finish."""
+    from systems.simulation import guard
+    t, v = systems.setpoint_steps([1.0, 0.5], 0.25)
     with pytest.raises(systems.DivergenceError, match='stalled'):
-        systems.simulate(loop, t, v,
+        systems.simulate(make(digital=1e-4), t, v, solve_ivp_method='CVODE',
                          step_budget=guard.default_step_budget(t[0], t[-1]))
 
 

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from blocks.checks import check_nonnegative
+from blocks.naming import same_value
 from systems.errors import UnknownNameError
 from systems.loops.parameters import NOMINAL_PHYSICAL, plant_parameters
 
@@ -141,15 +142,6 @@ def settings(variant):
     """
     factors = getattr(variant, 'factors', None)
     return dict(variant if factors is None else factors)
-
-
-def same_value(a, b):
-    """True where two parameter values are equal (arrays element-wise)."""
-    try:
-        return bool(np.array_equal(np.asarray(a, dtype=float),
-                                   np.asarray(b, dtype=float)))
-    except (TypeError, ValueError):
-        return a == b
 
 
 def _missing(value):

@@ -156,7 +156,8 @@ def choose(loop, solve_ivp_method=None, path='auto', *, warn=True,
         lacking = route.missing()
         if lacking is not None:
             skipped.append((route, lacking))
-            errors.append(f"{lacking}")
+            if f"{lacking}" not in errors:      # once, not per route
+                errors.append(f"{lacking}")
             continue
         try:
             runner = route.prepare(loop)
