@@ -58,6 +58,8 @@ def observer_correction_gain(k1, k2):
 
     ``P0^{-1} = [[p22, 1], [1, p11]]/(p11*p22 - 1)``, so ``P0^{-1} e2 =
     [1, p11]/(p11*p22 - 1)``; returned as two entries that broadcast.
+    Both are nonzero: the correction moves both entries of ``xi0``
+    (clarification B of docs/derivation.md).
     """
     p11, p22 = observer_p0_diagonal(k1, k2)
     det = p11 * p22 - 1

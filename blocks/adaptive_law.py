@@ -39,27 +39,30 @@ def _law(t, a1_hat, a2_hat, b0_hat, p_hat, theta, yr, yr_dot, yr_ddot,
          G32, G33, sign_b0, adapt):
     """Outputs ``i_ref, n1, n2`` and the estimates; their derivatives.
 
-    The printed equations with the corrections of docs/derivation.md;
-    ``y = theta``.  With ``adapt = 0`` every derivative of the estimates is
-    zero, here and where it enters the command: the certainty-equivalence
-    backstepping controller on frozen estimates.
+    The printed equations with corrections 1-4 of docs/derivation.md
+    (its section "The law in full" lists these lines); ``y = theta``.
+    With ``adapt = 0`` every derivative of the estimates is zero, here and
+    where it enters the command: the certainty-equivalence backstepping
+    controller on frozen estimates.
     """
     z1, Psi, z2 = error_coordinates(theta, yr, yr_dot, xi02, xi12, xi22,
                                     v02, a1_hat, a2_hat, p_hat, c1)
     g = p_hat * (c1 - a1_hat)                       # g = -d(alpha1)/dy
-    # omega_bar after eq. (10) and the tuning function tau1 = [(xi12 -
-    # y)*z1, xi22*z1, 0].
+    # omega_bar after eq. (10); rho = [xi12 - y, xi22, 0], so that the
+    # tuning function after eq. (6) is tau1 = Gamma*rho*z1.
     phi1 = xi12 - theta
     omega_bar1, omega_bar2, omega_bar3 = -g * phi1, -g * xi22, -g * v02 - z1
 
-    # Eq. (14): thetahat' = Gamma*(tau1 - omegabar*z2) (eq. (10) printed
-    # without the dot), p_hat' = gamma_p*sign(b0)*z1*Psi.
+    # Eq. (14): thetahat' = tau1 - Gamma*omegabar*z2 = Gamma*(rho*z1 -
+    # omegabar*z2) (correction 2: eq. (10) and the text after it print
+    # thetahat without the dot), p_hat' = gamma_p*sign(b0)*z1*Psi.
     a1_hat_dot, a2_hat_dot, b0_hat_dot = gain_product(
         G11, G12, G13, G21, G22, G23, G31, G32, G33,
         adapt * (phi1 * z1 - omega_bar1 * z2),
         adapt * (xi22 * z1 - omega_bar2 * z2), -adapt * omega_bar3 * z2)
     p_hat_dot = adapt * gamma_p * sign_b0 * z1 * Psi
-    # Eq. (14): the correction n = d1*P0^{-1}*e2*(z1 + g*z2).
+    # Eq. (14): the correction n = d1*P0^{-1}*e2*(z1 + g*z2), a 2-vector
+    # (clarification B).
     e1, e2 = observer_correction_gain(k1, k2)       # P0^{-1} e2
     damping = d1 * (z1 + g * z2)
     n1, n2 = e1 * damping, e2 * damping
@@ -71,7 +74,9 @@ def _law(t, a1_hat, a2_hat, b0_hat, p_hat, theta, yr, yr_dot, yr_ddot,
                       - a2_hat * (k2 * xi21 + np.sin(theta)) - yr_ddot)
              + Psi * p_hat_dot - k2 * v01)
 
-    # Eq. (13), with the bracket multiplying the estimates' derivatives.
+    # Eq. (13): + omegabar'thetahat as (13) prints it (correction 4: the
+    # general law after eq. (10) has -), and the bracket multiplying the
+    # estimates' derivatives (correction 3: (13) prints the estimates).
     i_ref = (-c2 * z2 - beta2 + omega_bar1 * a1_hat + omega_bar2 * a2_hat
              + omega_bar3 * b0_hat
              - p_hat * (phi1 * a1_hat_dot + xi22 * a2_hat_dot + n2))
@@ -93,7 +98,8 @@ def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
     Reads only the measured angle ``theta``, the reference model's
     outputs and the filter states; it never sees the plant's parameters
     (only ``sign_b0``) nor the arm's speed.  Its states are the estimates
-    of ``theta = [a1, a2, b0]`` and of ``p = 1/b0``; their initial values
+    of the parameter vector ``[a1, a2, b0]`` (the paper's theta; the input
+    ``theta`` is the angle y) and of ``p = 1/b0``; their initial values
     are the initial estimates.
 
     Parameters
@@ -108,7 +114,9 @@ def adaptive_law(c1, c2, k1, k2, d1, gamma_p, Gamma, sign_b0=1, *,
         Adaptation gain of ``p_hat``, > 0.
     Gamma : float, array_like of shape (3,) or (3, 3)
         Adaptation gain of ``[a1_hat, a2_hat, b0_hat]``; scalar or vector
-        forms mean a diagonal.  Symmetric positive definite.
+        forms mean a diagonal.  Symmetric positive definite (the Lyapunov
+        identity needs the symmetry: clarification A of
+        docs/derivation.md).
     sign_b0 : {1, -1}, optional
         Sign of b0, the only plant fact the controller knows.
     adapt : bool, optional

@@ -118,6 +118,9 @@ def check_sign(name, value):
 def gain_matrix(Gamma, size=3, name='Gamma', check=True):
     """Return an adaptation gain as a symmetric positive definite matrix.
 
+    The Lyapunov identity of the adaptive law needs the symmetry
+    (clarification A of docs/derivation.md).
+
     Parameters
     ----------
     Gamma : float, array_like of shape (size,) or (size, size)

@@ -19,9 +19,9 @@ def _pi(t, v03, i_ref, i, kp, Ti, u_max):
     # Eq. (17): u = kp*(uc - eta3) + v03, then the drive's voltage limit.
     voltage = kp * error + v03
     u = saturate(voltage, u_max)
-    # Eq. (17) in standard form, v03' = kp*(uc - eta3)/Ti; the
-    # back-calculation term (zero while the drive is not saturated) stops
-    # the integrator winding up.
+    # Eq. (17) in standard form (choice C of docs/derivation.md),
+    # v03' = kp*(uc - eta3)/Ti; the back-calculation term (zero while the
+    # drive is not saturated) stops the integrator winding up.
     return (u,), ((kp * error + u - voltage) / Ti,)
 
 
@@ -36,10 +36,14 @@ def pi_current_controller(kp, Ti, u_max=np.inf, *, name='current_pi'):
     ``v03' = (uc - eta3)/Ti``, in which Ti is not a time (its units are
     A s/V); the standard form used here makes Ti the integration time
     constant the text names (the printed form is this one with Ti
-    replaced by ``kp*Ti``).  Choosing ``Ti = L/R`` then cancels the
-    armature pole: the current follows its command as a first-order lag
-    of bandwidth ``kp/L`` (``kp*a5``), which must be much faster than the
-    arm for the adaptive design's assumption (current = command) to hold.
+    replaced by ``kp*Ti``): choice C of docs/derivation.md.  Choosing
+    ``Ti = L/R`` then cancels the armature pole, exactly while the arm
+    stands still and nearly while it moves (the back-emf moves the pole,
+    for the nominal arm from -200 to -197.15 rad/s; docs/derivation.md
+    gives the numbers): the current follows its command as a first-order
+    lag of bandwidth ``kp/L`` (``kp*a5``), which must be much faster than
+    the arm for the adaptive design's assumption (current = command) to
+    hold.
 
     With a finite ``u_max`` the drive saturates at ``+-u_max`` and the
     integrator is wound back by back-calculation,

@@ -38,8 +38,9 @@ def kfilters(k1, k2, *, name='kfilters'):
     Their states build the state estimate of eq. (2),
     ``x = xi0 + a1*xi1 + a2*xi2 + b0*v0 + eps``, in which the unknown
     parameters enter linearly and the observer error ``eps`` obeys
-    ``eps' = A0 eps - n``.  The correction ``n`` comes from the adaptive
-    law (it interlaces observer and controller).
+    ``eps' = A0 eps - n`` (correction 1 of docs/derivation.md: the text
+    after eq. (3) prints ``+ n``).  The correction ``n`` comes from the
+    adaptive law (it interlaces observer and controller).
 
     Parameters
     ----------

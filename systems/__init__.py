@@ -61,3 +61,7 @@ _NAMES = {
 __all__ = [name for names in _NAMES.values() for name in names]
 
 __getattr__, __dir__ = lazy.face(__name__, _NAMES)
+
+# ``python -m systems.verify``: the drive check, on your loop (--loop) or
+# the toolbox's; ``systems.verify`` stays the function.
+lazy.commands(__name__, {'verify': 'systems.studies.drive_check'})

@@ -101,10 +101,21 @@ def notebook_params(paths):
 
 
 @functools.cache
+def _sources_digest():
+    from .site_notebooks import sources_digest
+    return sources_digest()
+
+
+@functools.cache
 def executed_notebook(path):
     """The notebook at `path` executed (`execute`), once a session.
 
+    Where the documentation site's build executed it on the sources as
+    they are now (`tests.site_notebooks.site_copy`: CI builds the site
+    just before the suite), its copy is taken instead of a second run.
     The execution test and the claims test share it.  Callers must not
     modify the notebook returned (it is shared).
     """
-    return execute(Path(path))
+    from .site_notebooks import site_copy
+    copy = site_copy(path, _sources_digest())
+    return copy if copy is not None else execute(Path(path))

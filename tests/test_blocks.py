@@ -119,8 +119,9 @@ def test_filters_are_stable_and_p0_solves_the_lyapunov_equation(k1, k2):
 def test_filters_rebuild_the_state_of_a_linear_plant():
     """With n = 0 the observer error obeys eps' = A0 eps.
 
-    eps = x - (xi0 + a1 xi1 + a2 xi2 + b0 v0) is eq. (2); its dynamics are
-    corrected in the derivation note.  The arm (12) in output-feedback
+    eps = x - (xi0 + a1 xi1 + a2 xi2 + b0 v0) is eq. (2); its dynamics
+    eps' = A0 eps - n are correction 1 of docs/derivation.md.  The arm (12)
+    in output-feedback
     form is driven by a known current and filtered; eps then decays like
     exp(A0 t) from its initial value.
     """
@@ -165,7 +166,11 @@ def test_pid_output_is_the_filtered_pid_law():
 
 
 def test_pi_with_ti_equal_to_l_over_r_makes_the_current_a_first_order_lag():
-    """Ti = L/R cancels the armature pole: i/i_ref = kp a5/(s + kp a5)."""
+    """Ti = L/R cancels the armature pole: i/i_ref = kp a5/(s + kp a5).
+
+    Exactly, with the speed held at zero (no back-emf); with the arm
+    moving, nearly (docs/derivation.md, the current loop).
+    """
     kp, a4, a5 = 25.0, 200.0, 40.0
     loop = ct.interconnect(
         [blocks.pi_current_controller(kp, 1 / a4), blocks.motor(36.0, a4, a5)],

@@ -134,8 +134,15 @@ def browser(tmp_path_factory):
 #: The open notebook as its model holds it, not as the page shows it
 #: (JupyterLab renders cells out of view lazily): whether an output says
 #: 'last redraw:', the kernel's status, the code cells not run yet.
+#: The notebook's widget among the main area's, found by its path:
+#: JupyterLab 4.7 has no current widget in a headless browser, which never
+#: has the focus (``shell.currentWidget`` stays null).
+NOTEBOOK_WIDGET = (
+    "const app = window.jupyterapp;"
+    "const w = app && Array.from(app.shell.widgets('main')).find("
+    f"  x => x.context && x.context.path === '{NOTEBOOK}');")
 NOTEBOOK_STATE = (
-    "const w = window.jupyterapp.shell.currentWidget;"
+    NOTEBOOK_WIDGET +
     "const cells = w.content.model.toJSON().cells;"
     "const text = o => [].concat(o.text || (o.data && o.data['text/plain'])"
     " || []).join('');"
@@ -183,14 +190,16 @@ def test_payload_slider_redraws_the_figure_in_jupyterlab(jupyterlab,
     base, token, server_log = jupyterlab
     browser.get(f'{base}/lab/tree/{NOTEBOOK}?token={token}&reset')
     _wait(browser, RUN_WAIT, lambda d: d.execute_script(
-        "const app = window.jupyterapp;"
-        "const w = app && app.shell.currentWidget;"
+        NOTEBOOK_WIDGET +
         "return !!(w && w.sessionContext && w.sessionContext.session &&"
         " w.sessionContext.session.kernel &&"
         " w.sessionContext.session.kernel.status === 'idle');"),
         'the notebook did not open with an idle kernel')
+    # Made the current widget (as a click on its tab would), so that the
+    # notebook commands act on it.
     browser.execute_script(
-        "window.jupyterapp.commands.execute('notebook:run-all-cells');")
+        NOTEBOOK_WIDGET + "app.shell.activateById(w.id);"
+        "app.commands.execute('notebook:run-all-cells');")
     # The last cell prints the redraw time once the slider cell has run:
     # its output (not its source, which holds the same words) and an idle
     # kernel say that every cell has run, so that the slider's message is

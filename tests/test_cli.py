@@ -8,6 +8,7 @@ import contextlib
 import csv
 import io
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -385,6 +386,50 @@ def test_metrics_table_reports_systems_metrics(short):
     # The last move measured on its own is the last move of the record.
     assert last_move['PID']['settling_time'] == pytest.approx(
         whole['PID']['settling_time'], abs=1e-9)
+
+
+def table_cells(table):
+    """Heading -> the cells under it, row by row, as a reader splits
+    them: at two spaces or more, each cell ending under its heading."""
+    header, _, *lines = table.splitlines()
+    names = re.split(r' {2,}', header.strip())[1:]
+    ends = [header.index(name) + len(name) for name in names]
+    columns = {name: [] for name in names}
+    for line in lines:
+        parts = re.split(r' {2,}', line.strip())
+        if len(parts) == 1:                     # a heading of rows
+            continue
+        assert len(parts) == 1 + len(names), f'cells run together: {line!r}'
+        for name, end, cell in zip(names, ends, parts[1:],
+                                   strict=True):
+            assert line[:end].endswith(cell), f'{cell!r} not under {name!r}'
+            columns[name].append(cell)
+    return columns
+
+
+@pytest.mark.parametrize('names', [
+    ('adaptive', 'PID'), ('a', 'b'),
+    ('adaptive with a long name for its column', 'PID')])
+def test_metrics_table_keeps_cells_apart_at_every_width(short, names):
+    responses = dict(zip(names, (short.adaptive, short.pid), strict=True))
+    columns = table_cells(metrics_table(responses))
+    assert list(columns) == list(names)
+    assert all(len(cells) == 8 for cells in columns.values())
+
+
+def test_cells_that_did_not_settle_stand_apart(tmp_path):
+    """The command of issue 27: neither loop settles within its moves."""
+    code, printed, _ = run_main(['--setpoints', '-1', '0.5', '--hold', '1',
+                                 '--out', str(tmp_path)])
+    assert code == 0
+    lines = printed.splitlines()
+    start = next(k for k, line in enumerate(lines)
+                 if line.startswith('metric'))
+    table = '\n'.join(lines[start:lines.index('', start)])
+    columns = table_cells(table)
+    assert list(columns) == ['adaptive', 'PID']
+    assert columns['adaptive'].count('not settled') >= 1
+    assert columns['PID'].count('not settled') >= 1
 
 
 def test_metrics_table_without_voltage_says_so(short):

@@ -63,18 +63,34 @@ def line_with(ax, ydata):
             and np.allclose(line.get_ydata(), ydata)]
 
 
-def check_labelled(fig):
-    """Title, a y label on every axis, legends whole and never straddling.
+def suptitle(fig):
+    """The figure's title, as drawn."""
+    return next(text for text in fig.texts
+                if text.get_text() == fig.get_suptitle())
 
-    A legend sits inside its axes, or outside them (above) and inside the
-    figure: never across the frame.
+
+def check_labelled(fig):
+    """Title, axis labels, legends whole and never straddling.
+
+    The title lies whole inside the figure; every axes has a y label, and
+    an x label where it shows x tick labels (numbers without a unit are
+    unreadable).  A legend sits inside its axes, or outside them (above)
+    and inside the figure: never across the frame.
     """
     assert isinstance(fig, Figure)
     assert fig.get_suptitle().strip()
     fig.canvas.draw()
     canvas = fig.bbox
+    title = suptitle(fig).get_window_extent()
+    assert (title.x0 >= canvas.x0 and title.x1 <= canvas.x1
+            and title.y1 <= canvas.y1), 'the title runs off the figure'
     for ax in fig.axes:
         assert ax.get_ylabel().strip(), 'an axis without a y label'
+        numbered = ax.xaxis.get_visible() and any(
+            tick.get_visible() and tick.get_text()
+            for tick in ax.get_xticklabels())
+        assert ax.get_xlabel().strip() or not numbered, (
+            f'the axes of {ax.get_ylabel()!r} has x numbers and no x label')
         legend = ax.get_legend()
         if legend is None:
             continue
@@ -214,7 +230,7 @@ def test_voltage_marks_spikes_and_zooms_on_the_step(runs):
     whole, close, lag, setpoint = fig.axes
     assert '[V]' in whole.get_ylabel() and '[s]' in whole.get_xlabel()
     assert '[ms]' in lag.get_xlabel() and '[rad]' in setpoint.get_ylabel()
-    assert close.get_xlabel() == ''          # shared with the panel below
+    assert close.get_xlabel() == lag.get_xlabel()    # both in ms
     u = np.asarray(resp.outputs['u'])
     assert line_with(whole, u), 'the whole voltage record is drawn'
     low, high = whole.get_ylim()
@@ -345,6 +361,21 @@ def test_comparison_one_line_per_loop(runs):
         assert line_with(error, resp.outputs['theta'] - resp.outputs['yr'])
         assert line_with(current, resp.outputs['i'])
     assert '[A]' in current.get_ylabel()
+
+
+def test_comparison_title_fits_with_long_labels(runs):
+    loops = {'adaptive, interlaced design with its observer': runs.adaptive,
+             'PID baseline with a feedforward of gravity': runs.pid,
+             'adaptive with an ideal current source': runs.adaptive_ideal}
+    fig = plot_comparison(loops)
+    check_labelled(fig)
+    fig.canvas.draw()
+    title = suptitle(fig)
+    assert all(name in title.get_text() for name in loops)
+    assert title.get_window_extent().width <= fig.bbox.width
+    # The title's lines stand above the panels, not over them.
+    top = max(ax.get_tightbbox().y1 for ax in fig.axes)
+    assert title.get_window_extent().y0 >= top - 1
 
 
 def test_lyapunov_shows_where_and_how_much_v2_rises(runs):

@@ -1,4 +1,4 @@
-"""The house's layout: imports run one way, rooms as the README lists them.
+"""The house's layout: imports run one way, rooms as docs/rooms.md lists them.
 
 Read from the code itself (every import, those inside functions too,
 found with `ast`), not from what the modules happen to import at run
@@ -194,15 +194,16 @@ def test_the_face_reads_rooms_as_attributes():
         systems.no_such_room  # noqa: B018
 
 
-def _readme_rooms():
-    """The README's table of rooms: the first column's paths."""
-    text = (ROOT / 'README.md').read_text()
-    section = text.split('## Rooms', 1)[1].split('\n## ', 1)[0]
-    return re.findall(r'^\| `systems/([\w/.]+)` \|', section, re.M)
+def _listed_rooms():
+    """The table of rooms of docs/rooms.md (the site's page of rooms,
+    before its first section): the first column's paths."""
+    text = (ROOT / 'docs' / 'rooms.md').read_text()
+    table = text.split('\n## ', 1)[0]
+    return re.findall(r'^\| `systems/([\w/.]+)` \|', table, re.M)
 
 
-def test_the_readme_table_of_rooms_matches_the_tree():
-    listed = _readme_rooms()
+def test_the_table_of_rooms_matches_the_tree():
+    listed = _listed_rooms()
     packages = sorted(
         str(p.parent.relative_to(ROOT / 'systems')) + '/'
         for p in (ROOT / 'systems').rglob('__init__.py')

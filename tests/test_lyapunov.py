@@ -1,7 +1,9 @@
 """The Lyapunov identity that proves the adaptive law right.
 
 With the arm driven by the command itself (ideal current), the design
-gives ``V2' = -c1 z1^2 - c2 z2^2 - |eps|^2/d1`` exactly (derivation note).
+gives ``V2' = -c1 z1^2 - c2 z2^2 - |eps|^2/d1`` exactly
+(``docs/derivation.md``; ``tests/test_derivation.py`` checks it
+symbolically).
 The monitor integrates the right-hand side as a state (``dissipated``),
 so ``V2(t) + dissipated(t) - V2(0)`` must vanish to integration accuracy
 for any gains, initial estimates and reference.  Run ``pytest -s`` to see

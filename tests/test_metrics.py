@@ -138,7 +138,8 @@ def test_settling_and_overshoot_are_step_infos_on_the_move():
 
 
 def test_metrics_give_the_last_move_and_move_metrics_each_move():
-    """What the README says: settling time and overshoot of the last move
+    """What docs/loops.md says ("Metrics"): settling time and overshoot of
+    the last move
     from `metrics`, of every move from `move_metrics`."""
     tau = 0.2
     t = np.linspace(0, 8, 8001)

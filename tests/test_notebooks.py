@@ -2,8 +2,10 @@
 
 Each notebook runs top to bottom, headless, without error; its text
 (markdown and code, comments included) names only toolbox functions,
-blocks and signals that exist, and says nothing of how long a run takes
-(timings are printed where measured, not written into prose).
+blocks and signals that exist, its code reaches no private name (an
+attribute ``._x``, a module or name ``_x`` imported: what a student
+copies must be the public API), and it says nothing of how long a run
+takes (timings are printed where measured, not written into prose).
 """
 
 import ast
@@ -70,6 +72,14 @@ def toolbox_names():
                    'systems.studies.paper', 'systems.analysis.linear',
                    'systems.loops.comparisons', 'systems.simulation.changes'):
         names |= set(dir(importlib.import_module(module)))
+    # The public attributes (methods, fields) of the public classes, such
+    # as `VerifyReport.with_limit` or a requirement's `margin`.
+    for module in (systems, blocks, systems.requirements):
+        for name in module.__all__:
+            value = getattr(module, name)
+            if isinstance(value, type):
+                names |= {attribute for attribute in dir(value)
+                          if not attribute.startswith('_')}
     sensor = blocks.angle_sensor(noise_std=1e-3, bandwidth=20.0,
                                  duration=1.0, seed=0)
     for loop in (systems.adaptive_loop(sensor=sensor), systems.pid_loop(),
@@ -87,13 +97,48 @@ def toolbox_names():
     return names | set(dir(matplotlib.lines.Line2D))
 
 
+def code_of(source):
+    """A code cell's Python: its IPython magics and shell lines left out."""
+    return '\n'.join(line for line in source.splitlines()
+                     if not line.lstrip().startswith(('%', '!')))
+
+
+def private(name):
+    """Whether a name is private: ``_x``, not a dunder ``__x__``."""
+    return name.startswith('_') and not (name.startswith('__')
+                                         and name.endswith('__'))
+
+
+def private_access(source):
+    """The private names a code cell reaches: attributes (``x._y``,
+    ``getattr(x, '_y')``) and imports (``from m import _y``, ``import
+    m._y``, ``from m._y import z``)."""
+    found = []
+    for node in ast.walk(ast.parse(code_of(source))):
+        if isinstance(node, ast.Attribute) and private(node.attr):
+            found.append(f'.{node.attr}')
+        elif isinstance(node, ast.Call) and getattr(node.func, 'id', None) \
+                in ('getattr', 'setattr', 'hasattr') and len(node.args) > 1 \
+                and isinstance(node.args[1], ast.Constant) \
+                and isinstance(node.args[1].value, str) \
+                and private(node.args[1].value):
+            found.append(f"{node.func.id}(..., {node.args[1].value!r})")
+        elif isinstance(node, ast.ImportFrom | ast.Import):
+            modules = [node.module or ''] if isinstance(node, ast.ImportFrom) \
+                else [alias.name for alias in node.names]
+            names = [alias.name for alias in node.names] \
+                if isinstance(node, ast.ImportFrom) else []
+            found += [module for module in modules
+                      if any(map(private, module.split('.')))]
+            found += [name for name in names if private(name)]
+    return found
+
+
 def defined_in(path):
     """Names the notebook's own code defines (variables, functions)."""
     names = set()
     for source in sources(path, 'code'):
-        code = '\n'.join(line for line in source.splitlines()
-                         if not line.lstrip().startswith(('%', '!')))
-        for node in ast.walk(ast.parse(code)):
+        for node in ast.walk(ast.parse(code_of(source))):
             if isinstance(node, ast.Name):
                 names.add(node.id)
             elif isinstance(node, ast.FunctionDef | ast.arg):
@@ -136,6 +181,14 @@ def test_every_quoted_name_exists(path):
 
 
 @pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
+def test_no_private_name_in_code(path):
+    found = sorted({name for source in sources(path, 'code')
+                    for name in private_access(source)})
+    assert not found, (f"{path.name} reaches private names: {found}; use "
+                       "the public API")
+
+
+@pytest.mark.parametrize('path', NOTEBOOKS, ids=lambda p: p.name)
 def test_no_timing_words_in_prose(path):
     found = [match.group(0) for source in sources(path, 'markdown')
              for match in TIMING.finditer(source)]
@@ -156,6 +209,30 @@ def test_the_name_check_catches_a_missing_name(tmp_path):
         test_every_quoted_name_exists(path)
     with pytest.raises(AssertionError, match='takes about'):
         test_no_timing_words_in_prose(path)
+
+
+def test_the_private_check_catches_private_access(tmp_path):
+    notebook = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell(
+            '%matplotlib inline\n'
+            'import dataclasses\n'
+            'from blocks._interlaced import gain_product\n'
+            'from systems.requirements.report import _moved\n'
+            'import systems._private\n'
+            'peaks = 10.0 - report._margins[:, :, :1]\n'
+            "state = getattr(report, '_cache')\n"
+            'name = report.__class__.__name__'),
+        nbformat.v4.new_markdown_cell('`report._margins` in prose is '
+                                      'not code')])
+    path = tmp_path / 'private.ipynb'
+    nbformat.write(notebook, path)
+    with pytest.raises(AssertionError) as caught:
+        test_no_private_name_in_code(path)
+    assert str(caught.value).startswith(
+        "private.ipynb reaches private names: ['._margins', '_moved', "
+        "'blocks._interlaced', \"getattr(..., '_cache')\", "
+        "'systems._private']")
+    assert '__class__' not in str(caught.value)
 
 
 @pytest.mark.slow

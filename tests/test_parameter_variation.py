@@ -4,7 +4,8 @@ The grid (21 variants of payload, friction and winding resistance), the
 scenario (two passes over the operating range, see
 `systems.studies.variation.REPEATED_MOVES`) and the measurements are those of
 `systems.studies.variation`; ``python -m systems.studies.variation``
-regenerates the table of the README.  The loops track the same reference
+regenerates the table of docs/studies.md (docs/parameter_variation.md,
+which that page includes).  The loops track the same reference
 trajectory; the adaptive loop starts from the nominal model's estimates, the
 PID keeps its nominal tuning.
 

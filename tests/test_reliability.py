@@ -85,8 +85,8 @@ def test_wrong_sign_of_b0_is_reported_as_divergence():
 #: The guard judges every solver step on the default route, except on
 #: odeint's (SUNDIALS hidden or missing), which has no step hook: there it
 #: judges the states at the output points, so a stall or a divergence is
-#: reported at the first output point where it shows (README, "The
-#: compiled path"), with the steps LSODA took by then.
+#: reported at the first output point where it shows (docs/compiled.md,
+#: "Two routes: CVODE and odeint"), with the steps LSODA took by then.
 def judges_each_step(loop):
     """Whether `simulate`'s default route for `loop` checks every step."""
     return choose(loop, warn=False).method != 'odeint'

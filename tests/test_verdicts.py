@@ -166,11 +166,12 @@ def test_check_refuses_an_ambiguous_label_listing_the_candidates():
         report.check('pid', 'heavy', 'c')
 
 
-def test_the_readme_suite_cannot_pass_on_an_empty_or_ambiguous_grid(
+def test_the_documented_suite_cannot_pass_on_an_empty_or_ambiguous_grid(
         pid, no_run):
-    # The README's suite: verify in a test (and a fixture), then one case
-    # per label.  An empty grid fails the first (pytest skips a
-    # parametrization over no label); a repeated label fails both.
+    # The suite of docs/own_controller.md: verify in a test (and a
+    # fixture), then one case per label.  An empty grid fails the first
+    # (pytest skips a parametrization over no label); a repeated label
+    # fails both.
     requirements = {'current <= 10 A': CURRENT}
     for grid in ([], [systems.physical_variant(),
                       systems.physical_variant(payload=1)]):

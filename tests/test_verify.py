@@ -172,7 +172,7 @@ def test_a_store_keeps_the_margins_and_resumes(tmp_path, monkeypatch):
     assert np.allclose(other.margins, first.margins - 5.0)
 
 
-# -- the three-line suite of the README: a controller of one's own ----------
+# -- the three-line suite of docs/own_controller.md: one's own controller --
 
 def p_output(t, yr, theta, K):
     return (K * (yr - theta),)

@@ -1,5 +1,6 @@
 """The notebooks' sliders: each callback redraws what its lesson shows."""
 
+import base64
 import re
 import sys
 
@@ -109,6 +110,12 @@ def test_drive_limit_is_drawn_and_holds():
     plt.close(explorer.figure)
 
 
+def shown_png(out):
+    """The PNG an output widget shows: its one figure."""
+    figure, = [item for item in out.outputs if 'data' in item]
+    return base64.b64decode(figure['data']['image/png'])
+
+
 def test_interact_gives_a_slider_or_the_figure(monkeypatch):
     explorer = widgets.payload_explorer()
     box = widgets.interact(explorer)
@@ -116,9 +123,11 @@ def test_interact_gives_a_slider_or_the_figure(monkeypatch):
     assert isinstance(box, ipywidgets.VBox)
     slider, out = box.children
     assert (slider.min, slider.max, slider.value) == (0.0, 3.0, 1.0)
+    assert shown_png(out) == explorer.png
     slider.value = 2.0                     # what a student's drag does
     assert explorer.value == 2.0
     assert 'payload x2' in titles(explorer)
+    assert shown_png(out) == explorer.png  # the figure under it, redrawn
     # Without ipywidgets: the figure alone, at the slider's first value.
     monkeypatch.setitem(sys.modules, 'ipywidgets', None)
     assert widgets.interact(widgets.payload_explorer()).__class__.__name__ \
@@ -154,6 +163,7 @@ def test_interact_shows_a_failed_update_under_the_figure():
     slider.max = 1e6
     slider.value = 1e6
     assert explorer.value == 1.0          # the figure as it was
+    assert shown_png(out) == explorer.png
     shown = ' '.join(str(item.get('text', '')) for item in out.outputs)
     assert 'DivergenceError' in shown and 'payload x' in shown
     plt.close('all')

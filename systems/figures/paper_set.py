@@ -3,6 +3,13 @@
 `paper_figures` makes them from the runs of the paper's scenario
 (`systems.studies.paper.PaperRuns`); `FIGURE_NAMES` are their file stems,
 as ``interlaced`` writes them.
+
+The README's picture, ``docs/tracking.png``, is figure 1 as ``interlaced``
+writes it (the paper's scenario, 120 dpi); after a change to the figure,
+regenerate it with::
+
+    interlaced --out /tmp/figures
+    cp /tmp/figures/1_tracking.png docs/tracking.png
 """
 
 from systems.figures.estimates import plot_estimates

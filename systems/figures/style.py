@@ -21,11 +21,17 @@ TRUE_STYLE = {'color': 'k', 'linestyle': '--', 'linewidth': 1.2}
 
 
 def figure(title, nrows=1, ncols=1, height=3.6, width=8.0, sharex=True):
-    """A figure with a title and a grid of axes sharing the time axis."""
+    """A figure with a title and a grid of axes sharing the time axis.
+
+    The title is wrapped to the figure's width; the x axis of the last row
+    is labelled time [s] (of every axes, without `sharex`).
+    """
     fig, axes = plt.subplots(nrows, ncols, sharex=sharex, squeeze=False,
                              figsize=(width, height * nrows),
                              layout='constrained')
-    fig.suptitle(title)
+    # Wrapped to the figure's width: a long title (long legend labels in
+    # it, say) takes two lines rather than running off both sides.
+    fig.suptitle(title, wrap=True)
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
     for ax in axes[-1] if sharex else axes.flat:

@@ -122,7 +122,8 @@ def _step_panels(close, lag, resp, detail):
     close.axhline(0, color='k', linewidth=0.6)
     close.set_xlim(ms[0], ms[-1])
     close.set_ylabel('voltage $u$ [V]')
-    close.set_xlabel('')                  # the panel below has the label
+    since = f'time since the set-point step at t = {step:g} s [ms]'
+    close.set_xlabel(since)
     ramp = close.twinx()
     stepped = getattr(fine, STEPS_ATTRIBUTE, None) is not None
     ramp.plot(ms, np.broadcast_to(fine.inputs['v'], t.shape),
@@ -150,7 +151,7 @@ def _step_panels(close, lag, resp, detail):
         lag.axhline(signed, color='tab:green', linestyle=':', linewidth=1.0,
                     label=f'1/e of the peak, {signed:.3g} A')
     lag.axhline(0, color='k', linewidth=0.6)
-    lag.set_xlabel(f'time since the set-point step at t = {step:g} s [ms]')
+    lag.set_xlabel(since)
     lag.set_ylabel(r'$i_{ref} - i$ [A]')
     _legend_above(lag)
 

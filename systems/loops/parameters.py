@@ -5,16 +5,107 @@ whose values recur in the literature on electrically driven single-link
 robots (Dawson and co-workers): `NOMINAL_PHYSICAL` lists them, and
 `plant_parameters` maps them to the parameters ``a1..a5, b0`` of the
 plant's equations (11) and of the motor (``docs/derivation.md``).  The
-seed paper gives no numbers.
+seed paper gives no numbers.  `PARAMETERS` gives the unit and meaning of
+every name here and of every parameter of the toolbox's blocks (the
+documentation's parameter table reads them there).
 """
 
 import math
+from typing import NamedTuple
 
 from blocks.checks import check_nonnegative, check_positive
 from systems.errors import UnknownNameError
 
 __all__ = ['NOMINAL_PHYSICAL', 'NOMINAL_PLANT', 'NOMINAL_GAINS',
-           'NOMINAL_ESTIMATES', 'plant_parameters', 'pid_gains']
+           'NOMINAL_ESTIMATES', 'plant_parameters', 'pid_gains', 'Parameter',
+           'PARAMETERS']
+
+
+class Parameter(NamedTuple):
+    """A parameter's name, unit and meaning.
+
+    Attributes
+    ----------
+    name : str
+        Its name: a block's parameter (``'c1'``), construction argument
+        (``'seed'``) or a physical quantity of `NOMINAL_PHYSICAL`
+        (``'M0'``).
+    unit : str
+        Its unit (``'kg'``); '' where it has none (a sign, a flag, or a
+        gain of the adaptive law whose Lyapunov function adds squares of
+        errors of different units, see the signal ``V``).
+    meaning : str
+        What it is, in a few words.
+    """
+
+    name: str
+    unit: str
+    meaning: str
+
+
+def _parameters(*rows):
+    return {row[0]: Parameter(*row) for row in rows}
+
+
+#: Every parameter of the toolbox's blocks and every physical quantity of
+#: the arm by name: its unit and meaning (one vocabulary, as
+#: `systems.loops.signals.SIGNALS` is for signals; python-control gives a
+#: loop's blocks one namespace of parameters, so a name means one thing).
+PARAMETERS = _parameters(
+    # The physical arm (NOMINAL_PHYSICAL; plant_parameters maps it).
+    ('J', 'kg m^2', 'rotor inertia'),
+    ('m', 'kg', 'link mass (a uniform rod pivoting at one end)'),
+    ('L0', 'm', 'link length'),
+    ('M0', 'kg', 'payload mass (a solid sphere at the tip)'),
+    ('R0', 'm', 'payload radius'),
+    ('B0', 'N m s/rad', 'viscous friction'),
+    ('L', 'H', 'armature inductance'),
+    ('R', 'ohm', 'armature resistance'),
+    ('Kt', 'N m/A', 'torque constant'),
+    ('Kb', 'V s/rad', 'back-emf constant'),
+    ('g', 'm/s^2', 'gravity'),
+    # The plant's equations: the arm (eq. 11) and the motor.
+    ('a1', '1/s', 'viscous friction over inertia, B0/Jt'),
+    ('a2', '1/s^2', 'gravity torque over inertia, (m/2 + M0) L0 g/Jt'),
+    ('b0', 'rad/(A s^2)', 'torque constant over inertia, Kt/Jt'),
+    ('a3', 'A/rad', 'back-emf constant over inductance, Kb/L'),
+    ('a4', '1/s', 'resistance over inductance, R/L'),
+    ('a5', 'A/(V s)', 'inverse inductance, 1/L'),
+    # The reference model (eq. 16).
+    ('lam1', '1/s^2', 'reference model: squared natural frequency'),
+    ('lam2', '1/s', 'reference model: damping coefficient, 2 zeta wn'),
+    # The filters (eq. 15) and the adaptive law (eqs. 13-14).
+    ('k1', '1/s', "observer gain (first row of A0), the filters' and the "
+     "law's"),
+    ('k2', '1/s^2', "observer gain (second row of A0), the filters' and "
+     "the law's"),
+    ('c1', '1/s', 'error feedback gain of the first backstepping step'),
+    ('c2', '1/s', 'error feedback gain of the second backstepping step'),
+    ('d1', '', 'nonlinear damping weight of the observer error'),
+    ('gamma_p', '', 'adaptation gain of p_hat'),
+    ('Gamma', '', 'adaptation gain of [a1_hat, a2_hat, b0_hat] '
+     '(symmetric positive definite; a scalar means a diagonal)'),
+    ('sign_b0', '', 'sign of b0, the only plant fact the law knows'),
+    ('adapt', '', '1 adapts the estimates (the paper), 0 freezes them'),
+    # The PI current loop (eq. 17).
+    ('kp', 'V/A', 'current loop: proportional gain'),
+    ('Ti', 's', 'current loop: integral time (nominal L/R)'),
+    ('u_max', 'V', 'voltage limit of the drive (inf: unlimited)'),
+    # The PID position controller and its feed-forward.
+    ('pid_kp', 'A/rad', 'PID: proportional gain'),
+    ('pid_ki', 'A/(rad s)', 'PID: integral gain'),
+    ('pid_kd', 'A s/rad', 'PID: derivative gain'),
+    ('pid_tf', 's', 'PID: time constant of the derivative filter'),
+    ('a1n', '1/s', "feed-forward's model of a1"),
+    ('a2n', '1/s^2', "feed-forward's model of a2"),
+    ('b0n', 'rad/(A s^2)', "feed-forward's model of b0"),
+    # The angle sensor: parameters, then construction arguments.
+    ('noise_std', 'rad', 'angle sensor: standard deviation of the noise'),
+    ('quantization', 'rad', 'angle sensor: resolution (0: exact)'),
+    ('bandwidth', 'Hz', 'angle sensor: highest frequency of the noise'),
+    ('seed', '', 'angle sensor: seed of the noise'),
+    ('duration', 's', 'angle sensor: period of the noise'),
+)
 
 #: Physical quantities of the nominal arm (SI units).
 NOMINAL_PHYSICAL = {
@@ -86,12 +177,17 @@ NOMINAL_PLANT = plant_parameters()
 
 #: Nominal gains.  Reference model: critically damped double pole at
 #: s = -4 (2 % settling in about 1.5 s, no overshoot).  Adaptive law:
-#: the checked starting point of the parameters note.  Current loop:
-#: Ti = L/R cancels the armature pole and kp = 25 V/A gives a current-loop
-#: bandwidth kp/L = 1000 rad/s, 250 times the reference model's, so that
-#: the current follows its command as the design assumes (with kp = 2 V/A
-#: the loop can burst; see the parameters note).  The drive is unlimited
-#: (u_max = inf) unless a voltage limit is given.
+#: c1 = c2 = 5, k1 = 20, k2 = 100, d1 = 1, gamma_p = 1, Gamma = I, a
+#: starting point checked on the nominal arm (docs/parameters.md, "The
+#: gains").  Current loop: Ti = L/R = 5 ms puts the PI zero at the
+#: armature pole -R/L = -200 rad/s, nearly cancelling it (the back-emf
+#: moves the pole to about -197 rad/s; docs/derivation.md, choice C), and
+#: kp = 25 V/A gives a current-loop bandwidth of about kp/L = 1000 rad/s,
+#: 250 times the reference model's, so that the current follows its
+#: command as the design assumes (with kp = 2 V/A the tracking error
+#: from the true estimates grows ninetyfold and the peak current more
+#: than doubles).  The drive is
+#: unlimited (u_max = inf) unless a voltage limit is given.
 NOMINAL_GAINS = {
     'lam1': 16.0, 'lam2': 8.0,
     'c1': 5.0, 'c2': 5.0, 'k1': 20.0, 'k2': 100.0, 'd1': 1.0,

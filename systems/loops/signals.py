@@ -75,6 +75,8 @@ SIGNALS = _signals(
     ('time', 's', 'time'),
     ('v', 'rad', 'set-point'),
     ('theta', 'rad', 'arm angle'),
+    ('theta_meas', 'rad', 'arm angle as the angle sensor measures it '
+     '(blocks.angle_sensor)'),
     ('omega', 'rad/s', 'arm speed'),
     ('yr', 'rad', 'reference trajectory (eq. 16)'),
     ('yr_dot', 'rad/s', 'its first derivative'),

@@ -30,6 +30,7 @@ from systems.requirements.kinds import (
     Move,
     MoveRequirement,
     Named,
+    Peak,
     moves,
     overshoot,
     peak,
@@ -50,7 +51,7 @@ from systems.requirements.stl import (
 
 __all__ = ['Requirement', 'Margins', 'below', 'above', 'within', 'always',
            'eventually', 'both', 'either', 'peak', 'tracks', 'settles',
-           'overshoot', 'moves', 'Move', 'MoveRequirement', 'Named',
+           'overshoot', 'moves', 'Move', 'MoveRequirement', 'Named', 'Peak',
            'EDGE_TOLERANCE']
 
 __getattr__ = lazy.attributes(__name__)

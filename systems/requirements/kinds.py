@@ -43,7 +43,7 @@ move, from the arm's initial angle.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,23 +58,38 @@ from systems.requirements.stl import (
 )
 
 __all__ = ['Margins', 'peak', 'tracks', 'settles', 'overshoot', 'moves',
-           'Move', 'Named', 'MoveRequirement', 'Tracks', 'Settles',
-           'Overshoot']
+           'Move', 'Named', 'Peak', 'MoveRequirement', 'Tracks',
+           'Settles', 'Overshoot']
 
 
 def peak(signal, limit, *, unit=None):
     """``|signal| <= limit`` at every time point (e.g. ``peak('i', 10)``)."""
-    requirement = always(within(signal, limit, unit=unit))
-    return Named(requirement, f'peak |{signal}| <= {float(limit):g}'
-                 f' {requirement.unit}'.rstrip())
+    return Peak(always(within(signal, limit, unit=unit)))
 
 
 @dataclass(frozen=True)
 class Named(OnFormula):
-    """A requirement under a name of its own."""
+    """A requirement under a name of its own (`with_limit` keeps it)."""
 
     formula: Requirement
     name: str
+
+    def trace(self, t, signals):
+        return self.formula.trace(t, signals)
+
+
+@dataclass(frozen=True)
+class Peak(OnFormula):
+    """``|signal| <= limit`` at every time point (`peak`): the formula
+    ``always(within(signal, limit))``, named by its signal and limit."""
+
+    formula: Requirement
+
+    @property
+    def name(self):
+        within = self.formula.formula
+        return f'peak |{within.signal}| <= {within.limit:g} ' \
+            f'{within.unit}'.rstrip()
 
     def trace(self, t, signals):
         return self.formula.trace(t, signals)
@@ -96,9 +111,13 @@ class MoveRequirement(Requirement):
 
     unit = 'rad'
     reads = frozenset()
+    limit_slope = 1
 
     def signals(self):
         return {'theta', 'v', *self.reads}
+
+    def with_limit(self, limit):
+        return replace(self, limit=check_number(limit))
 
     def trace(self, t, signals):
         value = np.full(t.shape, np.inf)

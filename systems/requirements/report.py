@@ -8,10 +8,12 @@ A report tells the truth or refuses (`systems.requirements.cases`): it
 holds at least one loop and one variant, a label that several variants
 carry is refused by `VerifyReport.check` (the candidates listed; `verify`
 refuses it before any run), and its table shows the value each run used.
+`VerifyReport.with_limit` moves a requirement's limit on a finished
+report, without a run.
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -79,6 +81,17 @@ def _candidate(variant):
     overrides = ', '.join(sorted(variant)) or 'nothing'
     return (f'{describe(settings(variant), every=True)}; overrides '
             f'{overrides}')
+
+
+def _moved(record, old, new, shift):
+    """A record whose margin of requirement `old` is moved by `shift` and
+    named `new` (a record of a run that diverged has none)."""
+    if not record['ok']:
+        return record
+    metrics = {(new if key == old else key):
+               (value + shift if key == old else value)
+               for key, value in record['metrics'].items()}
+    return {**record, 'metrics': metrics}
 
 
 @dataclass(frozen=True)
@@ -251,6 +264,74 @@ class VerifyReport:
                 self.check(loop, 0, requirement)      # names the culprit
             return out[0]
         return out
+
+    def with_limit(self, requirement, limit, *, name=None):
+        """The report with one requirement's limit changed, without a run.
+
+        Where a requirement's margin is its limit less what the signals
+        give (`peak`, `below`, `within`, `tracks`, `settles`, `overshoot`,
+        `always` and `eventually` of them), or what they give less its
+        limit (`above`), a new limit moves the margin of every run by the
+        same amount (`Requirement.with_limit`): the report returned is
+        the one `systems.verify` returns with the new requirement, to
+        rounding.  A run that diverged keeps ``-inf`` and its error; a
+        margin of ``+inf`` (nothing required) stays so.
+
+        Parameters
+        ----------
+        requirement : str
+            The requirement's name in the report.
+        limit : float
+            Its new limit, in its unit.
+        name : str, optional
+            Its name in the new report; by default the new requirement's
+            own (e.g. ``'peak |i| <= 12 A'``).
+
+        Returns
+        -------
+        VerifyReport
+            In the requirement's place the new one under `name`, its
+            margins (and the records') moved; the rest as it was.
+
+        Raises
+        ------
+        UnknownNameError
+            For a requirement the report does not have.
+        TypeError
+            For a requirement whose margin no limit alone moves (`both`,
+            `either`, a kind of one's own that does not say), or a name
+            that is not a string.
+        ValueError
+            For a limit that is nan, or a name that another requirement
+            of the report or a column of its table has.
+        """
+        r = self._index('requirement', self.names, requirement)
+        old = self.requirements[r][1]
+        if old.limit_slope is None:
+            raise TypeError(
+                f"requirement {requirement!r} ('{old.name}') has no limit "
+                "that moves its margin alone (a combination such as "
+                "both() or either(), or a kind that does not say): run "
+                "systems.verify with the changed requirement")
+        new = old.with_limit(limit)
+        name = new.name if name is None else name
+        if not isinstance(name, str):
+            raise TypeError(f"name must be a string, got {name!r:.60}")
+        names = [name if k == r else other
+                 for k, other in enumerate(self.names)]
+        if names.count(name) > 1:
+            raise ValueError(f"the report has another requirement named "
+                             f"{name!r}: give another name")
+        check_columns(names, value_names(self.variants))
+        shift = new.limit_slope * (new.limit - old.limit)
+        margins = self.margins.copy()
+        margins[:, :, r] += shift
+        requirements = tuple((names[k], new if k == r else pair[1])
+                             for k, pair in enumerate(self.requirements))
+        records = [_moved(record, requirement, name, shift)
+                   for record in self.records]
+        return replace(self, requirements=requirements, margins=margins,
+                       records=records)
 
     def to_dataframe(self):
         """One row per loop and variant (pandas).

@@ -10,7 +10,7 @@ matched to within `EDGE_TOLERANCE`); `both` (min) and `either` (max).
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,8 +30,38 @@ EDGE_TOLERANCE = 1e-9
 class Requirement:
     """A formula whose robustness at each time point is a signed margin.
 
-    Subclasses give ``name``, ``unit``, `signals` and `trace`.
+    Subclasses give ``name``, ``unit``, `signals` and `trace`; one whose
+    margin moves with a limit alone gives `limit_slope`, ``limit`` and
+    `with_limit` besides.
     """
+
+    #: How the margin moves with the limit: +1 where it is the limit less
+    #: what the signals give (`below`, `within`, `peak`, the move kinds),
+    #: -1 where it is what the signals give less the limit (`above`);
+    #: None where no limit alone moves it (`both`, `either`, a kind of
+    #: one's own that does not say).
+    limit_slope = None
+
+    def with_limit(self, limit):
+        """The same requirement with another limit.
+
+        Its margin on any response is this one's plus ``limit_slope *
+        (limit - self.limit)`` (a margin of ``+-inf`` stays so): a
+        report's margins move to it without a run
+        (`VerifyReport.with_limit`).
+
+        Raises
+        ------
+        TypeError
+            Where the margin does not move with one limit alone
+            (`limit_slope` is None).
+        ValueError
+            For a limit that is nan.
+        """
+        raise TypeError(
+            f"requirement '{self.name}' ({type(self).__name__}) has no "
+            "limit that moves its margin alone: give the new requirement "
+            "to systems.verify")
 
     def margin(self, resp):
         """The margin of the requirement on a response, in `unit`.
@@ -64,7 +94,8 @@ class Requirement:
 
 
 class OnFormula(Requirement):
-    """A requirement on one formula (``formula``): its unit and signals."""
+    """A requirement on one formula (``formula``): its unit, signals and
+    limit (`with_limit` gives the formula another)."""
 
     @property
     def unit(self):
@@ -72,6 +103,19 @@ class OnFormula(Requirement):
 
     def signals(self):
         return self.formula.signals()
+
+    @property
+    def limit_slope(self):
+        return self.formula.limit_slope
+
+    @property
+    def limit(self):
+        return self.formula.limit
+
+    def with_limit(self, limit):
+        if self.limit_slope is None:
+            return super().with_limit(limit)        # refused, naming self
+        return replace(self, formula=self.formula.with_limit(limit))
 
 
 def _unit(signal, unit):
@@ -107,6 +151,9 @@ class Predicate(Requirement):
         of = signals[self.of] if isinstance(self.of, str) else self.of
         return self.margins(signals[self.signal] - of)
 
+    def with_limit(self, limit):
+        return replace(self, limit=check_number(limit))
+
     def margins(self, x):
         """The margin at each point of ``x = signal - of``."""
         raise NotImplementedError
@@ -116,6 +163,7 @@ class Below(Predicate):
     """``signal <= limit``: margin ``limit - signal``."""
 
     symbol = '{x} <= '
+    limit_slope = 1
 
     def margins(self, x):
         return self.limit - x
@@ -125,6 +173,7 @@ class Above(Predicate):
     """``signal >= limit``: margin ``signal - limit``."""
 
     symbol = '{x} >= '
+    limit_slope = -1
 
     def margins(self, x):
         return x - self.limit
@@ -134,6 +183,7 @@ class Within(Predicate):
     """``|signal - of| <= limit``: margin ``limit - |signal - of|``."""
 
     symbol = '|{x}| <= '
+    limit_slope = 1
 
     def margins(self, x):
         return self.limit - np.abs(x)

@@ -4,8 +4,10 @@
   table; ``interlaced`` runs it);
 * `variation`: the parameter-variation study, adaptive against PID over
   a plant grid (``python -m systems.studies.variation``);
-* `drive_check`: the four comparison loops against a drive's
-  requirements (``python -m systems.studies.drive_check``).
+* `drive_check`: the four comparison loops, or your own
+  (``--loop module:function``), against a drive's requirements
+  (``python -m systems.verify``, or ``python -m
+  systems.studies.drive_check``).
 """
 
 from systems import lazy

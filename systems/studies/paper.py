@@ -301,20 +301,43 @@ def metrics_table(responses):
          'settling_time', '.2f'),
         ('overshoot [%]', 'overshoot', '.2f')]
 
-    width = max(12, max(len(name) for name in responses) + 2)
-    header = f"{'metric':<44}" + ''.join(f'{name:>{width}}'
-                                         for name in responses)
-    lines = [header, '-' * len(header)]
-    for label, key, fmt in rows:
-        cells = '' if key is None else ''.join(
-            f'{_cell(whole[name][key], fmt):>{width}}' for name in responses)
-        lines.append(f'{label:<44}{cells}'.rstrip())
+    table = [(label, None if key is None else
+              [_cell(whole[name][key], fmt) for name in responses])
+             for label, key, fmt in rows]
     for title, key, fmt in per_move:
-        lines.append(title)
-        for k, move in enumerate(move_labels):
-            cells = ''.join(f'{_cell(moves[name][k][key], fmt):>{width}}'
-                            for name in responses)
-            lines.append(f'{"  move " + str(k + 1) + ": " + move:<44}{cells}')
+        table.append((title, None))
+        table += [(f'  move {k + 1}: {move}',
+                   [_cell(moves[name][k][key], fmt) for name in responses])
+                  for k, move in enumerate(move_labels)]
+    return _columns_text(['metric', *responses], table)
+
+
+# Spaces between two columns of `metrics_table`, at the least.
+_COLUMN_GAP = 3
+
+
+def _columns_text(header, table):
+    """`table` as text: labels on the left, cells right-aligned.
+
+    Every column is as wide as its widest cell or heading, and columns
+    stand at least three spaces apart, so that no two cells run
+    together whatever their width ("not settled", a long heading).
+    """
+    cells = [header[1:]] + [row for _, row in table if row is not None]
+    labels = [header[0], *(label for label, _ in table)]
+    label_width = max(44, max(map(len, labels)) + _COLUMN_GAP)
+    widths = [max(len(row[k]) for row in cells) + _COLUMN_GAP
+              for k in range(len(header) - 1)]
+
+    def line(label, row):
+        cells = '' if row is None else ''.join(
+            f'{cell:>{width}}'
+            for cell, width in zip(row, widths, strict=True))
+        return f'{label:<{label_width}}{cells}'.rstrip()
+
+    head = line(header[0], header[1:])
+    lines = [head, '-' * len(head)]
+    lines += [line(label, row) for label, row in table]
     return '\n'.join(lines)
 
 

@@ -12,6 +12,7 @@ The explorers of the lessons (`systems.widgets.lessons`,
 data) and `drawn_explorer` (the explorer at its slider's first value).
 """
 
+import base64
 import io
 import time
 from collections.abc import Callable
@@ -157,7 +158,6 @@ def interact(explorer):
     """
     try:
         import ipywidgets as widgets
-        from IPython.display import Image, clear_output, display
     except ImportError:
         return explorer.figure
     spec = explorer.slider
@@ -170,9 +170,16 @@ def interact(explorer):
     out = widgets.Output()
 
     def show():
-        with out:
-            clear_output(wait=True)
-            display(Image(data=explorer.png, format='png'))
+        # The output's state is set, not displayed into (``with out``):
+        # nbclient (``jupyter nbconvert --execute``) echoes what is
+        # displayed into an Output widget back to the kernel, and a kernel
+        # still reading the last echo when jupyter_client interrupts it to
+        # shut it down logs "KeyboardInterrupt caught in kernel".
+        png = base64.b64encode(explorer.png).decode('ascii')
+        out.outputs = ({'output_type': 'display_data', 'metadata': {},
+                        'data': {'image/png': png, 'text/plain':
+                                 f'<figure at {spec.description} = '
+                                 f'{explorer.value:g}>'}},)
 
     def changed(change):
         try:
