@@ -40,6 +40,13 @@ class _Counting(guard.DivergenceGuard):
         self.record = []
         _Counting.runs.append(self)
 
+    def fresh(self):
+        """Each attempt's guard, recorded as a run of its own."""
+        guard = super().fresh()
+        guard.record = []
+        _Counting.runs.append(guard)
+        return guard
+
     def __call__(self, t, x):
         super().__call__(t, x)
         self.record.append((t, self.steps))

@@ -291,6 +291,9 @@ def _hand_written_digital_pid(timepts, levels, hold, period):
     return np.interp(timepts, times, theta), theta
 
 
+# Slow (half a minute a route): CI's first pass runs it on every route
+# named; the later passes would run the same cases again, or skip them.
+@pytest.mark.slow
 @pytest.mark.parametrize('route', ROUTES.values(), ids=ROUTES)
 def test_the_digital_pid_loop_is_the_hand_written_reference(route):
     levels, hold = [1.0, 0.5], 0.3

@@ -64,7 +64,12 @@ def test_python_m_systems_verify_checks_a_users_loop(user_folder):
          f'{MODULE}:make_loop'], capture_output=True, text=True,
         cwd=user_folder)
     assert done.returncode == 1, done.stderr      # the PID fails some checks
-    assert done.stderr == ''
+    # Nothing on standard error but, where a slower route than the best
+    # runs (INTERLACED_SUNDIALS=0 hides CVODE), its warning, given once.
+    said = [line for line in done.stderr.splitlines() if line.strip()]
+    assert all('SlowerRouteWarning' in line or line.startswith(' ')
+               for line in said), done.stderr
+    assert sum('SlowerRouteWarning' in line for line in said) <= 1
     out = done.stdout
     assert out.startswith('**') and '(1 loops x 21 variants x 5 ' in out
     assert f'| {MODULE}:make_loop | voltage <= 24 V |' in out

@@ -52,7 +52,15 @@ CASES = {
 }
 
 
-@pytest.fixture(scope='module', params=sorted(CASES))
+#: The digital explorers: a sampled loop restarts its solver at every
+#: sample, a minute's work on the numpy path (marker many_runs).
+DIGITAL = {'sample_period_explorer', 'computation_delay_explorer'}
+many_runs = pytest.mark.many_runs
+
+
+@pytest.fixture(scope='module', params=[
+    pytest.param(name, marks=many_runs) if name in DIGITAL else name
+    for name in sorted(CASES)])
 def case(request):
     explorer = getattr(widgets, request.param)()
     yield request.param, explorer
@@ -222,6 +230,7 @@ def lines_of(ax):
             for line in ax.get_lines()}
 
 
+@many_runs
 def test_a_faster_sample_approaches_the_continuous_loop():
     explorer = widgets.sample_period_explorer()
     adaptive = explorer.figure.axes[0]
@@ -238,6 +247,7 @@ def test_a_faster_sample_approaches_the_continuous_loop():
     plt.close(explorer.figure)
 
 
+@many_runs
 def test_a_diverging_digital_loop_is_named_and_its_lines_emptied():
     explorer = widgets.sample_period_explorer()
     adaptive, pid, voltage = explorer.figure.axes
@@ -258,6 +268,7 @@ def test_a_diverging_digital_loop_is_named_and_its_lines_emptied():
     plt.close(explorer.figure)
 
 
+@many_runs
 def test_one_period_of_delay_tips_the_pid_over_at_4_ms():
     explorer = widgets.computation_delay_explorer(period=0.004)
     spec = explorer.slider

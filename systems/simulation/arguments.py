@@ -240,7 +240,7 @@ class CheckedRun:
         self.budget = check_count('step_budget', options.step_budget)
         self.kwargs = dict(options.solve_ivp_kwargs)
         check_tolerances(self.kwargs, self.loop.nstates, per_state=True)
-        self.new_guard()            # the initial state within its bounds
+        self._guard = self._checked_guard()   # the initial state in bounds
 
     def settings(self):
         """What of the run, besides the loop, its route, parameters and
@@ -260,7 +260,12 @@ class CheckedRun:
                 'solve_ivp_kwargs': self.kwargs}
 
     def new_guard(self):
-        """A fresh guard; refuses an initial state past its bounds."""
+        """A fresh guard (`DivergenceGuard.fresh`): each attempt of the run
+        counts its steps anew."""
+        return self._guard.fresh()
+
+    def _checked_guard(self):
+        """The run's guard; refuses an initial state past its bounds."""
         guard = DivergenceGuard(self.loop, self.timepts[0], self.timepts[-1],
                                 self.bounds, self.budget, self.steps)
         outside = ~(np.abs(self.x0) <= guard.bounds)

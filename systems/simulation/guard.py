@@ -47,6 +47,7 @@ measured is 5.9 steps per stop beyond the continuous pace (a PID loop
 sampled at 10 kHz, on CVODE); ``STEPS_PER_STOP`` is three times that.
 """
 
+import copy
 import math
 
 import control as ct
@@ -136,14 +137,30 @@ class DivergenceGuard:
         self.bounds, self.labels = bounds, list(loop.state_labels)
         self.given = set(state_bounds)
         self.name = loop.name
-        self.causes = {kind: likely_causes(loop, kind)
-                       for kind in CAUSE_KINDS}
+        self._loop = loop
+        self._causes = None
         self.t0, self.span = t0, tf - t0
         self.budget = step_budget if step_budget is not None else \
             default_step_budget(t0, tf,
                                 restart_instants(loop, t0, tf, steps).size)
         self.steps, self.started = 0, False
         self.last = None            # (t, x) of the last call
+
+    @property
+    def causes(self):
+        """Kind of failure -> its likely causes (`likely_causes`), read
+        from the loop's blocks when an error first needs them."""
+        if self._causes is None:
+            self._causes = {kind: likely_causes(self._loop, kind)
+                            for kind in CAUSE_KINDS}
+        return self._causes
+
+    def fresh(self):
+        """This guard as it was before its first call: the same bounds,
+        budget and loop, no steps counted."""
+        guard = copy.copy(self)
+        guard.steps, guard.started, guard.last = 0, False, None
+        return guard
 
     def __call__(self, t, x):
         """Check the state x (n,), or the states x (B, n) of a batch.
