@@ -450,6 +450,28 @@ def stamp_end(app, exception):
         write_stamp(_executed_folder(app), *begun)
 
 
+# -- the notebooks read in parallel ------------------------------------------
+
+def notebooks_apart():
+    """Sphinx's parallel read (``-j``) with each notebook a chunk of its own,
+    first: Sphinx cuts the sorted documents into runs, and the notebooks,
+    sorted together, would all be executed in one process, one after the
+    other, while the others sit idle."""
+    import sphinx.builders
+    from sphinx.util.parallel import make_chunks
+    if getattr(sphinx.builders.make_chunks, 'notebooks_apart', False):
+        return
+
+    def chunks(docnames, nproc, maxbatch=10):
+        notebooks = [name for name in docnames
+                     if name.startswith('notebooks/')]
+        rest = [name for name in docnames if not name.startswith('notebooks/')]
+        return [[name] for name in notebooks] + (
+            make_chunks(rest, nproc, maxbatch) if rest else [])
+    chunks.notebooks_apart = True
+    sphinx.builders.make_chunks = chunks
+
+
 # -- file names of the API's pages -------------------------------------------
 
 def case_distinct_names(app, config):
@@ -485,6 +507,7 @@ def setup(app):
     app.connect('env-before-read-docs', stamp_begin)
     app.connect('build-finished', stamp_end)
     polled_execution()
+    notebooks_apart()
     return {'version': '1', 'parallel_read_safe': True,
             'parallel_write_safe': True}
 
