@@ -459,8 +459,9 @@ def notebooks_apart():
     other, while the others sit idle."""
     import sphinx.builders
     from sphinx.util.parallel import make_chunks
-    if getattr(sphinx.builders.make_chunks, 'notebooks_apart', False):
-        return
+    current = getattr(sphinx.builders, 'make_chunks', None)
+    if current is None or getattr(current, 'notebooks_apart', False):
+        return              # a Sphinx without the seam: read as it reads
 
     def chunks(docnames, nproc, maxbatch=10):
         notebooks = [name for name in docnames
