@@ -24,8 +24,10 @@ Run from the repository root::
 
 Beside each time, the same runs' `systems.simulate` alone in this
 process (the baseline: the ratio is what the search or the report adds),
-and the cost of the 0.5 ms output grid (``resolution=None`` beside).  The
-machine is shared: read the ratios, which are taken in this process.
+and where the margins are evaluated: at the solver's steps (the default
+on CVODE), on the 0.5 ms grid (the default before, given as time points
+with ``resolution=None``) and at the samples only.  The machine is
+shared: read the ratios, which are taken in this process.
 """
 
 import argparse
@@ -39,7 +41,7 @@ from fused import HOLD, SETPOINTS
 import systems
 from systems.requirements import peak, tracks
 from systems.requirements.drive import drive_requirements
-from systems.requirements.verification import refine
+from systems.requirements.verification import RESOLUTION, refine
 from systems.studies.variation import REPEATED_HOLD, REPEATED_MOVES, study_grid
 
 GOALS = {'search of 2,000 runs [s]': 15.0, 'verify 21 x 4 x 5 [s]': 5.0}
@@ -84,35 +86,53 @@ def search_against_sampling(seeds, budget):
     print(f"search below sampling in {wins}/{seeds} seeds")
 
 
-def search_speed(evaluations, resolution):
+def _steps(timepts, v):
+    return (timepts, v), {'resolution': RESOLUTION}, \
+        {'resolve_extremes': RESOLUTION}
+
+
+def _grid(timepts, v):
+    return refine(timepts, v, RESOLUTION), {'resolution': None}, {}
+
+
+def _samples(timepts, v):
+    return (timepts, v), {'resolution': None}, {}
+
+
+#: Where the margins are evaluated: the default (the solver's steps on
+#: CVODE, issue 28), the 0.5 ms grid the default was before, the samples.
+WAYS = {"solver's steps": _steps, '0.5 ms grid': _grid,
+        'samples only': _samples}
+
+
+def search_speed(evaluations, way):
     """Time of a search of `evaluations` runs of the 10 s scenario."""
     loop = systems.adaptive_loop()
-    timepts, v = systems.setpoint_steps(SETPOINTS, HOLD)
+    grid, search, simulate = way(*systems.setpoint_steps(SETPOINTS, HOLD))
     requirement = tracks(0.05, after=1.5)
-    fine, v_fine = refine(timepts, v, resolution)
-    systems.simulate(loop, fine, v_fine)                     # warm
-    single = min(timed(lambda: systems.simulate(loop, fine, v_fine))[0]
+    systems.simulate(loop, *grid, **simulate)                # warm
+    single = min(timed(lambda: systems.simulate(loop, *grid, **simulate))[0]
                  for _ in range(5))
     seconds, result = timed(lambda: systems.worst_case(
-        loop, requirement, BOX, timepts, v, budget=evaluations, seed=0,
-        resolution=resolution))
+        loop, requirement, BOX, *grid, budget=evaluations, seed=0,
+        **search))
     return seconds, result.evaluations, single
 
 
-def verify_speed(resolution):
+def verify_speed(way):
     loops = systems.comparison_loops()
-    timepts, v = systems.setpoint_steps(REPEATED_MOVES, REPEATED_HOLD)
-    grid = study_grid()
-    systems.verify(loops, grid[:1], timepts, v, drive_requirements(),
-                   resolution=resolution)                    # warm
-    fine, v_fine = refine(timepts, v, resolution)
-    alone, _ = timed(lambda: [systems.simulate(loop, fine, v_fine,
-                                               params=dict(variant))
+    grid, search, simulate = way(*systems.setpoint_steps(REPEATED_MOVES,
+                                                         REPEATED_HOLD))
+    variants = study_grid()
+    systems.verify(loops, variants[:1], *grid, drive_requirements(),
+                   **search)                                 # warm
+    alone, _ = timed(lambda: [systems.simulate(loop, *grid,
+                                               params=dict(variant),
+                                               **simulate)
                               for loop in loops.values()
-                              for variant in grid])
+                              for variant in variants])
     seconds, _ = timed(lambda: systems.verify(
-        loops, grid, timepts, v, drive_requirements(),
-        resolution=resolution))
+        loops, variants, *grid, drive_requirements(), **search))
     return seconds, alone
 
 
@@ -139,32 +159,28 @@ def main():
         profile(lambda: systems.verify(systems.comparison_loops(),
                                        study_grid(), timepts, v,
                                        drive_requirements()))
-        profile(lambda: search_speed(200, verify_resolution()))
+        profile(lambda: search_speed(200, _steps))
         return
     search_against_sampling(args.seeds, args.budget)
     print('\n2-3. speed (compiled path; shared machine: ratios)')
-    print('| what | resolution | time [s] | runs | simulate alone [s] '
+    print('| what | margins at | time [s] | runs | simulate alone [s] '
           '| ratio | goal [s] |')
     print('|---|---|---|---|---|---|---|')
-    for resolution in (verify_resolution(), None):
-        seconds, runs, single = search_speed(args.evaluations, resolution)
-        print(f"| search | {_res(resolution)} | {seconds:.2f} | {runs} | "
+    searches = {}
+    for name, way in WAYS.items():
+        seconds, runs, single = searches[name] = search_speed(
+            args.evaluations, way)
+        print(f"| search | {name} | {seconds:.2f} | {runs} | "
               f"{runs * single:.2f} | {seconds / (runs * single):.2f} | "
               f"{GOALS['search of 2,000 runs [s]'] * runs / 2000:g} |")
-    for resolution in (verify_resolution(), None):
-        seconds, alone = verify_speed(resolution)
-        print(f"| verify 21 x 4 x 5 | {_res(resolution)} | {seconds:.2f} "
+    for name, way in WAYS.items():
+        seconds, alone = verify_speed(way)
+        print(f"| verify 21 x 4 x 5 | {name} | {seconds:.2f} "
               f"| 84 | {alone:.2f} | {seconds / alone:.2f} | "
               f"{GOALS['verify 21 x 4 x 5 [s]']:g} |")
-
-
-def verify_resolution():
-    return systems.verify.__kwdefaults__['resolution']
-
-
-def _res(resolution):
-    return 'samples only' if resolution is None else \
-        f'{resolution * 1e3:g} ms'
+    steps, grid = searches["solver's steps"][0], searches['0.5 ms grid'][0]
+    print(f"\nthe search at the solver's steps takes {steps / grid:.2f} of "
+          "its time on the 0.5 ms grid (same process)")
 
 
 if __name__ == '__main__':

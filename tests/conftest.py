@@ -2,6 +2,8 @@
 
 import functools
 import importlib.metadata
+import os
+import re
 from pathlib import Path
 
 import nbformat
@@ -10,15 +12,59 @@ import pytest
 
 from systems import NOMINAL_PLANT
 
+#: Set by CI (.ci/run) for its passes after the first, which run the
+#: suite again with the compiled path or SUNDIALS hidden, so that the
+#: default route is another one: a case that names its route (a
+#: parameter with the route's name as its id) runs that route whatever
+#: is hidden, as in the first pass, or skips, so those passes leave it out
+#: (deselected: pytest counts them).
+REPEAT_PASS = 'INTERLACED_REPEAT_PASS'
+
+#: A parameter id that names a route (or the numpy and python-control
+#: paths, which have one route each): ``[CVODE]``, ``[adaptive_loop-numpy]``.
+PINNED_ROUTE = re.compile(
+    r'(^|-)(CVODE|odeint|numpy|python-control|solve_ivp)(-|$)')
+
+
+def pins_a_route(item):
+    """Whether a collected case names the route it runs on."""
+    callspec = getattr(item, 'callspec', None)
+    return callspec is not None and PINNED_ROUTE.search(callspec.id) \
+        is not None
+
 
 def pytest_collection_modifyitems(config, items):
-    """The longest cases (marker slow) first, the rest in their order.
+    """The longest cases (marker slow) first, the rest in their order;
+    in CI's later passes (`REPEAT_PASS`), no case that names its route.
 
-    pytest-xdist hands tests out in collection order: a long case (20
+    pytest-xdist hands tests out in collection order: a long case (10
     notebook runs, a browser, minutes of simulated time) handed out last
     keeps one worker busy while the other has nothing left to do.
     """
     items.sort(key=lambda item: item.get_closest_marker('slow') is None)
+    if os.environ.get(REPEAT_PASS):
+        pinned = [item for item in items if pins_a_route(item)]
+        if pinned:
+            config.hook.pytest_deselected(items=pinned)
+            items[:] = [item for item in items if not pins_a_route(item)]
+
+
+#: Runs `counted` measured in this process (a list: named by its type in
+#: a record's key, so that counting changes no key).
+CALLS = []
+
+
+def counted(resp):
+    """A sweep's measure that counts its calls in this process (`CALLS`):
+    the final angle."""
+    CALLS.append(1)
+    return {'final_theta': float(resp.outputs['theta'][-1])}
+
+
+@pytest.fixture(autouse=True)
+def _no_calls_yet():
+    """Every test starts with no run counted."""
+    CALLS.clear()
 
 
 @pytest.fixture

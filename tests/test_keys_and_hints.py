@@ -47,12 +47,11 @@ from systems.simulation.routes import registry
 from systems.sweeps.fingerprint import loop_fingerprint
 from systems.sweeps.tasks import portable, received
 
+from .conftest import CALLS, counted
+
 ROOT = Path(__file__).parents[1]
 T, V = systems.setpoint_steps([0.5], hold=1.0)
 VARIANTS = [{'kp': 20.0 + 2 * k} for k in range(4)]
-
-#: Runs measured in this process (a list: named by its type in keys).
-CALLS = []
 
 needs_numba = pytest.mark.skipif(
     compiled.unavailable() is not None,
@@ -72,17 +71,6 @@ def controller(output=p_output, name='p_controller', params=None):
 
 
 LOOPS = {'pid': systems.pid_loop(), 'mine': systems.closed_loop(controller())}
-
-
-def counted(resp):
-    """Counts its calls in this process; the final angle."""
-    CALLS.append(1)
-    return {'final_theta': float(resp.outputs['theta'][-1])}
-
-
-@pytest.fixture(autouse=True)
-def _no_calls_yet():
-    CALLS.clear()
 
 
 @pytest.fixture

@@ -291,14 +291,25 @@ def _hand_written_digital_pid(timepts, levels, hold, period):
     return np.interp(timepts, times, theta), theta
 
 
-# Slow (half a minute a route): CI's first pass runs it on every route
-# named; the later passes would run the same cases again, or skip them.
-@pytest.mark.slow
-@pytest.mark.parametrize('route', ROUTES.values(), ids=ROUTES)
-def test_the_digital_pid_loop_is_the_hand_written_reference(route):
+@pytest.fixture(scope='module')
+def hand_written_pid():
+    """The scenario, and the hand-written digital PID's angle at each
+    sample (half a minute of solve_ivp: computed once a worker)."""
     levels, hold = [1.0, 0.5], 0.3
     timepts, v = systems.setpoint_steps(levels, hold, dt=PERIOD)
     _, theta = _hand_written_digital_pid(timepts, levels, hold, PERIOD)
+    return timepts, v, theta
+
+
+# Slow (the reference half a minute, the run on the numpy path as much):
+# CI's first pass runs it on every route named, in one worker (one
+# reference); the later passes would run the same cases again, or skip.
+@pytest.mark.slow
+@pytest.mark.xdist_group('hand-written digital PID')
+@pytest.mark.parametrize('route', ROUTES.values(), ids=ROUTES)
+def test_the_digital_pid_loop_is_the_hand_written_reference(
+        route, hand_written_pid):
+    timepts, v, theta = hand_written_pid
     resp = systems.simulate(systems.pid_loop(digital=PERIOD), timepts, v,
                             solve_ivp_kwargs=TIGHT, **route)
     np.testing.assert_allclose(resp.outputs['theta'], theta, rtol=0,

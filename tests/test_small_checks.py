@@ -12,21 +12,10 @@ import blocks
 import systems
 from systems import simulate, sweep
 
+from .conftest import CALLS, counted
+
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=0.5)
 LAW = (5, 5, 20, 100, 1, 1)          # c1, c2, k1, k2, d1, gamma_p
-CALLS = []
-
-
-def counted(resp):
-    CALLS.append(1)
-    return {'final_theta': float(resp.outputs['theta'][-1])}
-
-
-@pytest.fixture(autouse=True)
-def _no_calls_yet():
-    CALLS.clear()
-
-
 @pytest.mark.parametrize('Gamma', [(1 + 1j) * np.eye(3), [1, 1j, 1],
                                    1 + 1j])
 def test_a_complex_adaptation_gain_is_refused_naming_it(Gamma):

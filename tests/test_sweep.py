@@ -25,27 +25,13 @@ from systems import (
 )
 from systems.sweeps.records import RECORD_FIELDS
 
-from .conftest import notebook_client
+from .conftest import CALLS, counted, notebook_client
 
 TIMEPTS, V = systems.setpoint_steps([0.5], hold=1.0)
 LOOPS = {'pid': systems.pid_loop(),
          'adaptive': systems.adaptive_loop(monitor=False)}
 PID = {'pid': LOOPS['pid']}
 KP = [{'kp': kp} for kp in (20.0, 22.0, 24.0, 26.0, 28.0, 30.0)]
-
-#: Runs measured in this process (mutable: not part of a record's key).
-CALLS = []
-
-
-def final_theta(resp):
-    """A measure that counts its calls in this process."""
-    CALLS.append(1)
-    return {'final_theta': float(resp.outputs['theta'][-1])}
-
-
-@pytest.fixture(autouse=True)
-def _no_calls_yet():
-    CALLS.clear()
 
 
 @pytest.fixture(scope='module')
@@ -110,7 +96,7 @@ def test_an_error_that_is_no_simulation_result_stops_the_sweep():
 def test_unknown_names_are_refused_before_any_run():
     with pytest.raises(UnknownNameError, match="'M0'") as info:
         sweep(LOOPS, [{'kp': 30.0}, {'M0': 1.0}], TIMEPTS, V,
-              progress=False, measure=final_theta)
+              progress=False, measure=counted)
     assert 'variant 1' in str(info.value)
     assert CALLS == []
 
@@ -118,7 +104,7 @@ def test_unknown_names_are_refused_before_any_run():
 def test_invalid_values_are_refused_before_any_run():
     with pytest.raises(ValueError, match="variant 1 .*'kp'"):
         sweep(LOOPS, [{}, {'kp': 0.0}], TIMEPTS, V, progress=False,
-              measure=final_theta)
+              measure=counted)
     assert CALLS == []
 
 
@@ -137,7 +123,7 @@ def test_invalid_values_are_refused_before_any_run():
     (dict(executor='pool'), TypeError, 'executor')])
 def test_mistakes_are_refused_before_any_run(call, error, match):
     arguments = {'loops': LOOPS, 'timepts': TIMEPTS, 'v': V,
-                 'measure': final_theta, **call}
+                 'measure': counted, **call}
     with pytest.raises(error, match=match):
         sweep(arguments.pop('loops'), KP[:2], arguments.pop('timepts'),
               arguments.pop('v'), progress=False, **arguments)
@@ -299,12 +285,12 @@ def test_a_failing_submit_keeps_the_finished_runs(tmp_path):
     executor = _FailingSubmit(fail_at=4)
     with pytest.raises(IncompleteSweepError, match='went away') as info:
         sweep(PID, KP, TIMEPTS, V, progress=False, executor=executor,
-              measure=final_theta, store=path, batch_size=1)
+              measure=counted, store=path, batch_size=1)
     executor.shutdown()
     # The first run ran here, the next three in the pool: all four kept.
     assert info.value.finished == len(load_records(path)) == 4
     CALLS.clear()
-    sweep(PID, KP, TIMEPTS, V, progress=False, measure=final_theta,
+    sweep(PID, KP, TIMEPTS, V, progress=False, measure=counted,
           store=path)
     assert len(CALLS) == 2
 

@@ -55,10 +55,15 @@ def test_a_1ms_spike_between_the_5ms_samples_is_seen():
     # On the 5 ms samples the spike passes unseen ...
     coarse = requirement.margin(systems.simulate(loop, T, V))
     assert coarse > 0
-    # ... on verify's grid (0.5 ms) it is seen: the hat's top, 30 A on
-    # top of the P command, violates the 20 A limit.
+    # ... as verify sees it, it is seen: the hat's top, 30 A on top of
+    # the P command, violates the 20 A limit.  (The hat is the block's
+    # own pulse in time, which no state feels until a step lands on it:
+    # a largest step shorter than the hat makes the solver step through
+    # it, where it reports its steps; tests/test_extremes.py shows what
+    # happens without.  Elsewhere verify's 0.5 ms grid sees it.)
     report = systems.verify({'spiky': loop}, [{}], T, V,
-                            {'spike': requirement})
+                            {'spike': requirement},
+                            solve_ivp_kwargs={'max_step': 0.25e-3})
     assert RESOLUTION == 0.5e-3 and report.resolution == RESOLUTION
     margin = report.check('spiky', 0, 'spike').margin
     assert margin < -5 and not report.passed
@@ -78,8 +83,10 @@ def report():
 
 
 def test_the_report_holds_each_margin_as_the_requirement_gives_it(report):
-    resp = systems.simulate(systems.pid_loop(), *refine(T, V),
-                            params=dict(GRID[5]))
+    # As verify simulates it: resolved at its solver's steps (CVODE), or
+    # on the grid refined to the resolution (the other routes).
+    resp = systems.simulate(systems.pid_loop(), T, V, params=dict(GRID[5]),
+                            resolve_extremes=RESOLUTION)
     for name, requirement in report.requirements:
         assert report.check('pid', GRID[5].label, name).margin == \
             requirement.margin(resp)

@@ -8,7 +8,7 @@ import pytest
 import systems
 from systems.errors import UnknownNameError
 from systems.requirements import peak
-from systems.requirements.verification import refine
+from systems.requirements.verification import RESOLUTION
 from systems.requirements.worst_plant import box_variant
 from systems.studies.variation import study_grid
 
@@ -56,7 +56,10 @@ def test_the_margin_is_re_simulated_and_the_variant_named(loop, search):
     assert set(result.variant.factors) == set(BOX)
     for name, (low, high) in BOX.items():
         assert low <= result.variant.factors[name] <= high
-    resp = systems.simulate(loop, *refine(T, V), params=dict(result.variant))
+    # As the search simulates it: resolved at its solver's steps (CVODE),
+    # or on the grid refined to the resolution (the other routes).
+    resp = systems.simulate(loop, T, V, params=dict(result.variant),
+                            resolve_extremes=RESOLUTION)
     assert result.margin == LIMIT.margin(resp) == min(result.history)
     assert result.evaluations == len(result.history) <= 100
     assert result.points.shape == (result.evaluations, 3)

@@ -13,11 +13,62 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ['Signal', 'SIGNALS', 'SIGNAL_UNITS', 'signals_of', 'signal',
-           'unit_of', 'Signals', 'Move', 'moves', 'STEPS_ATTRIBUTE']
+           'unit_of', 'Signals', 'Move', 'moves', 'STEPS_ATTRIBUTE',
+           'SLOPES_ATTRIBUTE', 'Slopes', 'LeftLimits', 'slopes_of']
 
 #: The attribute of a response that holds its set-point where it was
 #: given as steps (`systems.simulate` sets it): ``{'v': Steps}``.
 STEPS_ATTRIBUTE = 'input_steps'
+
+#: The attribute of a response reported at its solver's steps that holds
+#: the signals' slopes there (a `Slopes`; `systems.simulate` sets it with
+#: ``resolve_extremes`` on a route that reports its steps).
+SLOPES_ATTRIBUTE = 'signal_slopes'
+
+
+class LeftLimits(NamedTuple):
+    """The signals just before each instant where a run restarts (a
+    sample, a set-point's jump), which the response reports just after.
+
+    Attributes
+    ----------
+    time : ndarray (k,)
+        The instants.
+    values, slopes : dict
+        Signal name -> its value and its slope [unit/s] just before
+        each instant (arrays of shape (k,)).
+    """
+
+    time: np.ndarray
+    values: dict
+    slopes: dict
+
+
+class Slopes(NamedTuple):
+    """The slopes of a response's signals at its time points.
+
+    Attributes
+    ----------
+    slopes : dict
+        Signal name (outputs and ``v``) -> its slope [unit/s] at each
+        time point, from the right (after a jump at its instant).
+    left : LeftLimits
+        The signals just before each restart of the run.
+    kinks : LeftLimits
+        The signals' slopes just before each time point where an input
+        given as samples turns (its ramp changes slope; the values are
+        those at the point).
+    """
+
+    slopes: dict
+    left: LeftLimits
+    kinks: LeftLimits
+
+
+def slopes_of(resp):
+    """The `Slopes` of a response reported at its solver's steps, or
+    None for a response without them."""
+    return getattr(resp, SLOPES_ATTRIBUTE, None)
 
 
 class Signals(dict):

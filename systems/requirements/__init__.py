@@ -13,9 +13,10 @@ Modules, by job:
   and max), the `Requirement` base;
 * `kinds`: the requirements of a positioning drive, one class per kind,
   and `Margins`, the measure of a sweep;
+* `extremes`: the peaks of a response between its solver's steps;
 * `drive`: the suite of a 10 A, 24 V drive (`drive_requirements`);
 * `verification`: `verify` (a sweep whose measure is the margins) and
-  `refine`;
+  where it evaluates them (`margin_grid`);
 * `cases`: what a report refuses (no variant, a label twice, a
   requirement named as a column) and the values its table shows;
 * `report`: `VerifyReport`, what `verify` returns;

@@ -26,12 +26,14 @@ loop's outputs and the set-point ``v``), built from
   move past its target, in % of the move's size).
 
 Points of evaluation: a margin is evaluated at the response's time
-points, and nowhere between them; window edges are matched to within
-`EDGE_TOLERANCE`.  `systems.verify` and `systems.worst_case` therefore
-simulate on a grid refined to a stated resolution (0.5 ms by default,
-half the nominal current loop's time constant), so that a 1 ms current
-spike between the 5 ms samples of the paper's scenario is seen; a
-feature shorter than the resolution can pass unseen.
+points, and, on a response reported at its solver's steps (simulate's
+``resolve_extremes`` on CVODE), at the peaks of the signals' cubics
+between them (`systems.requirements.extremes`); window edges are matched
+to within `EDGE_TOLERANCE`.  `systems.verify` and `systems.worst_case`
+ask for the solver's steps, or, on the other routes, a grid refined to a
+stated resolution (0.5 ms by default, half the nominal current loop's
+time constant), so that a 1 ms current spike between the 5 ms samples of
+the paper's scenario is seen (`systems.requirements.verification`).
 
 A run that diverges has no response: `systems.verify` gives it margin
 ``-inf`` and keeps its error.  Set-point moves are read from ``v``
@@ -47,7 +49,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from systems.loops.signals import Move, moves, signals_of
+from systems.loops.signals import Move, moves
+from systems.requirements.extremes import resolved_signals
 from systems.requirements.stl import (
     EDGE_TOLERANCE,
     OnFormula,
@@ -228,7 +231,11 @@ def overshoot(limit):
 
 @dataclass(frozen=True)
 class Margins:
-    """The measure of a sweep: each requirement's margin by name."""
+    """The measure of a sweep: each requirement's margin by name.
+
+    On a response reported at its solver's steps, the margins are taken
+    with the peaks between the steps (`systems.requirements.extremes`).
+    """
 
     requirements: tuple         # of (name, Requirement) pairs
 
@@ -237,6 +244,6 @@ class Margins:
         return set().union(*(r.signals() for _, r in self.requirements))
 
     def __call__(self, resp):
-        t, signals = signals_of(resp)
+        t, signals = resolved_signals(resp, self.signals())
         return {name: requirement.margin_of(t, signals)
                 for name, requirement in self.requirements}

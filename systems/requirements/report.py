@@ -110,7 +110,9 @@ class VerifyReport:
     errors : tuple of tuple
         ``errors[loop][variant]``: None, or the run's error.
     resolution : float or None
-        Largest spacing of the grid the margins were evaluated on [s].
+        The resolution the margins were asked at [s]: at the solver's
+        steps on a route that reports them, else the largest spacing of
+        the grid they were evaluated on; None: the given time points.
     records : list of dict
         The sweep's records.
     values : tuple of tuple of dict
@@ -369,11 +371,12 @@ class VerifyReport:
         units = [r.unit for _, r in self.requirements]
         total = self.margins.size
         passed = int(np.sum(self.margins >= 0))
-        resolution = 'the given time points' if self.resolution is None \
-            else f'a {self.resolution * 1e3:g} ms grid'
+        resolution = 'on the given time points' if self.resolution is None \
+            else (f"at the solver's steps (CVODE; elsewhere on a "
+                  f"{self.resolution * 1e3:g} ms grid)")
         lines = [f"**{passed} of {total} checks pass** ({len(self.loops)} "
                  f"loops x {len(self.variants)} variants x "
-                 f"{len(self.names)} requirements; margins on "
+                 f"{len(self.names)} requirements; margins "
                  f"{resolution})", '',
                  '| loop | requirement | passes | worst margin '
                  '| worst variant |', '|---|---|---|---|---|']

@@ -15,7 +15,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from systems.errors import UnknownNameError
-from systems.loops.signals import signals_of, unit_of
+from systems.loops.signals import unit_of
+from systems.requirements.extremes import resolved_signals
 
 __all__ = ['Requirement', 'OnFormula', 'Predicate', 'Below', 'Above',
            'Within', 'Temporal', 'Always', 'Eventually', 'Combination',
@@ -66,7 +67,9 @@ class Requirement:
     def margin(self, resp):
         """The margin of the requirement on a response, in `unit`.
 
-        The robustness at the response's first time point.
+        The robustness at the response's first time point; on a
+        response reported at its solver's steps, with the peaks between
+        them (`systems.requirements.extremes`).
 
         Raises
         ------
@@ -75,7 +78,7 @@ class Requirement:
         ValueError
             For a signal with values that are not finite.
         """
-        t, signals = signals_of(resp)
+        t, signals = resolved_signals(resp, self.signals())
         return self.margin_of(t, signals)
 
     def margin_of(self, t, signals):

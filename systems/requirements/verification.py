@@ -5,17 +5,31 @@
 executor, store (records keyed by the requirements, resumable) and
 progress bar.  It returns a `systems.requirements.report.VerifyReport`.
 
-Margins are evaluated at the points of the simulation's output grid:
-the given time points refined so that no two consecutive points are more
-than `resolution` apart (`refine`; 0.5 ms by default, half the nominal
-current loop's 1 ms time constant), with every instant where a run
-restarts besides (the samples of a digital controller, the jumps of a
-set-point given as steps: a command's jump and the voltage's spike are
-at those instants, whatever the grid), and the set-point interpolated
-linearly on it as `simulate` interpolates it (steps stay steps).  A 1 ms
-current spike between the 5 ms samples of the paper's scenario is seen
-at three points or more; a feature shorter than the resolution that
-starts at no such instant can pass unseen.
+Where margins are evaluated (`margin_grid`; simulate's
+``resolve_extremes``):
+
+* on the CVODE route, at the solver's own steps: every step it accepts,
+  the given time points, and just before and after every instant where a
+  run restarts (the samples of a digital controller, the jumps of a
+  set-point given as steps), with the signals' slopes there; between two
+  of them the requirements find the peaks of each signal's cubic
+  (`systems.requirements.extremes`).  A 1 ms current spike between the
+  5 ms samples of the paper's scenario is seen with no grid, as a 0.05 ms
+  grid sees it (`tests/test_extremes.py`: every grid's margin is at
+  least the steps' margin and approaches it as the grid is refined).
+  What the solver does not resolve, the margins do not see either: a
+  block's own pulse in time, shorter than the steps the solver takes
+  there, is felt by no state (``max_step`` makes the solver step through
+  it);
+* on the other routes, at the given time points refined so that no two
+  consecutive points are more than `resolution` apart (`refine`; 0.5 ms
+  by default, half the nominal current loop's 1 ms time constant), with
+  every restart instant besides, the set-point interpolated linearly on
+  it as `simulate` interpolates it (steps stay steps); a feature shorter
+  than the resolution that starts at no such instant can pass unseen.
+
+``resolution=None`` evaluates the margins at the given time points and
+the restart instants only, on every route.
 
 ``python -m systems.studies.drive_check`` prints the report of the
 toolbox's four comparison loops over the study's grid against a drive's
@@ -36,76 +50,13 @@ from systems.requirements.cases import (
 )
 from systems.requirements.kinds import Margins, Requirement
 from systems.requirements.report import VerifyReport
-from systems.simulation.arguments import time_and_setpoint
+from systems.simulation.grids import RESOLUTION, refine
 from systems.simulation.options import SimulationOptions
-from systems.simulation.schedule import SNAP, restart_instants
+from systems.simulation.schedule import restart_instants
 from systems.sweeps.sweep import sweep
 
-__all__ = ['verify', 'refine', 'restarts', 'named_requirements',
-           'check_signals', 'RESOLUTION']
-
-#: Default resolution of the output grid on which margins are evaluated
-#: [s]: half the nominal current loop's time constant.
-RESOLUTION = 0.5e-3
-
-
-def refine(timepts, v, resolution=RESOLUTION, instants=()):
-    """Time points refined to `resolution`, and `v` interpolated on them.
-
-    Parameters
-    ----------
-    timepts, v : array_like
-        As `simulate` takes them (checked as it checks them).
-    resolution : float or None
-        Largest spacing of the refined grid [s]; None keeps `timepts`.
-    instants : array_like, optional
-        Times [s] the grid must hold besides (those within the span): the
-        restarts of a run (`systems.simulation.schedule.
-        restart_instants`), where a sampled command or the set-point
-        jumps.
-
-    Returns
-    -------
-    timepts : ndarray
-        Every given time point, in each interval the fewest evenly spaced
-        points that make the spacing at most `resolution`, and every one
-        of `instants` (one within `SNAP` of a grid point is that point).
-    v : ndarray or Steps
-        `v` linearly interpolated (the input `simulate` would apply
-        anyway); a set-point given as steps stays the same steps, on the
-        new grid.
-    """
-    given = v if isinstance(v, Steps) else None
-    timepts, v = time_and_setpoint(timepts, v)
-    fine = timepts
-    if resolution is not None:
-        resolution = float(resolution)
-        if not (0 < resolution < math.inf):
-            raise ValueError(f"resolution must be positive and finite, got "
-                             f"{resolution}")
-        steps = np.maximum(1, np.ceil(np.diff(timepts) / resolution
-                                      * (1 - 1e-12)).astype(int))
-        fractions = np.concatenate([np.arange(n) / n for n in steps])
-        start = np.repeat(timepts[:-1], steps)
-        fine = np.append(start + fractions * np.repeat(np.diff(timepts),
-                                                       steps), timepts[-1])
-    fine = _with_instants(fine, np.asarray(instants, dtype=float))
-    if given is not None:
-        return fine, given.on(fine)
-    return fine, np.interp(fine, timepts, v)
-
-
-def _with_instants(grid, instants):
-    """`grid` with the `instants` within its span that it lacks."""
-    tolerance = SNAP * max(1.0, abs(grid[0]), abs(grid[-1]))
-    instants = instants[(instants > grid[0]) & (instants < grid[-1])]
-    if not instants.size:
-        return grid
-    k = np.clip(np.searchsorted(grid, instants), 1, grid.size - 1)
-    apart = np.minimum(np.abs(grid[k] - instants),
-                       np.abs(grid[k - 1] - instants)) > tolerance
-    return np.union1d(grid, instants[apart])
-
+__all__ = ['verify', 'refine', 'restarts', 'margin_grid',
+           'named_requirements', 'check_signals', 'RESOLUTION']
 
 def restarts(loops, timepts, v):
     """Every instant where a run of one of `loops` restarts (its samples,
@@ -115,6 +66,35 @@ def restarts(loops, timepts, v):
     t0, tf = float(np.min(timepts)), float(np.max(timepts))
     times = [restart_instants(loop, t0, tf, steps) for loop in loops]
     return np.unique(np.concatenate(times)) if times else np.zeros(0)
+
+
+def margin_grid(loops, timepts, v, resolution, options, caller):
+    """The time points, set-point and options of runs whose margins are
+    taken at `resolution` (see the module notes): with a resolution, the
+    time points as given and options that resolve the extremes between
+    them (``resolve_extremes``: the solver's steps where the route
+    reports them, else the points refined to `resolution`); without,
+    the time points and every instant where a run restarts.
+
+    Raises
+    ------
+    TypeError
+        Where `options` set ``resolve_extremes`` themselves: `caller`
+        takes it as its `resolution`.
+    """
+    if options.resolve_extremes is not None:
+        raise TypeError(
+            f"{caller}() takes the resolution of its margins as "
+            f"resolution=, not as resolve_extremes= (given "
+            f"{options.resolve_extremes!r})")
+    if resolution is None:
+        fine, v_fine = refine(timepts, v, None, restarts(loops, timepts, v))
+        return fine, v_fine, options
+    resolution = float(resolution)
+    if not (0 < resolution < math.inf):
+        raise ValueError(f"resolution must be positive and finite, got "
+                         f"{resolution}")
+    return timepts, v, options.replace(resolve_extremes=resolution)
 
 
 def named_requirements(requirements):
@@ -180,8 +160,11 @@ def verify(loops, variants, timepts, v, requirements, *, estimates=None,
         A progress bar, as `sweep` shows it (off by default: a test
         suite's output stays clean).
     resolution : float or None, optional
-        Largest spacing of the output grid on which the margins are
-        evaluated [s] (`refine`); None evaluates them at `timepts` (and,
+        On a route that reports its solver's steps (CVODE) the margins are
+        taken at those steps and the peaks between them (see the module
+        notes), whatever the resolution; on the others, the largest
+        spacing of the output grid on which they are evaluated [s]
+        (`refine`).  None evaluates them at `timepts` on every route (and,
         in either case, at every instant where a run restarts:
         `restarts`).
     options, **simulate_kwargs
@@ -217,8 +200,8 @@ def verify(loops, variants, timepts, v, requirements, *, estimates=None,
     variants = list(variants)
     check_variants(variants)
     check_columns([name for name, _ in requirements], value_names(variants))
-    fine, v_fine = refine(timepts, v, resolution,
-                          restarts(loops.values(), timepts, v))
+    fine, v_fine, options = margin_grid(loops.values(), timepts, v,
+                                        resolution, options, 'verify')
     records = sweep(loops, variants, fine, v_fine, estimates=estimates,
                     executor=executor, progress=progress,
                     measure=Margins(requirements), store=store, study=study,

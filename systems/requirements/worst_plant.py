@@ -7,8 +7,9 @@ global optimizer.  `worst_case` does so with scipy's differential
 evolution, started from a grid, every evaluation going through
 `systems.sweep` (one sweep a generation: executor, store, resumable).
 The margin of the plant it returns is re-simulated, not the optimizer's
-number.  The margins are evaluated on the output grid refined to
-`resolution` (see `systems.requirements.verification.refine`).
+number.  The margins are evaluated where `systems.verify` evaluates
+them (at the solver's steps on CVODE, else on the output grid refined
+to `resolution`: `systems.requirements.verification.margin_grid`).
 
 The search compares with the grid as given (`systems.requirements.box`:
 a grid variant the box cannot hold is refused before any run, never
@@ -34,7 +35,11 @@ from systems.requirements.box import (
     grid_start,
 )
 from systems.requirements.kinds import Margins, Requirement
-from systems.requirements.verification import RESOLUTION, check_signals, refine
+from systems.requirements.verification import (
+    RESOLUTION,
+    check_signals,
+    margin_grid,
+)
 from systems.simulation.options import SimulationOptions
 from systems.simulation.simulator import simulate
 from systems.sweeps.sweep import sweep
@@ -243,8 +248,9 @@ def worst_case(loop, requirement, bounds, timepts, v, *, budget=200,
         Name prefix of the search's studies in the store (one a
         generation: ``'<study>/0000'``, ...).
     resolution : float or None, optional
-        Output grid of the margins
-        (`systems.requirements.verification.refine`).
+        Where the margins are evaluated, as `systems.verify` takes it
+        (the solver's steps on CVODE, else a grid refined to it;
+        `systems.requirements.verification.margin_grid`).
     options, **simulate_kwargs
         `simulate`'s options, as `sweep` takes them.
 
@@ -279,7 +285,8 @@ def worst_case(loop, requirement, bounds, timepts, v, *, budget=200,
     check_names(loop, name, bounds)
     check_signals(name, loop, (('margin', requirement),))
     start = grid_start(loop, grid, bounds, budget)
-    fine, v_fine = refine(timepts, v, resolution)
+    fine, v_fine, options = margin_grid([loop], timepts, v, resolution,
+                                        options, 'worst_case')
     names = tuple(bounds)
     evaluate = _Evaluator(
         {name: loop}, requirement, fine, v_fine, names,

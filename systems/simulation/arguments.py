@@ -242,22 +242,29 @@ class CheckedRun:
         check_tolerances(self.kwargs, self.loop.nstates, per_state=True)
         self._guard = self._checked_guard()   # the initial state in bounds
 
-    def settings(self):
+    def settings(self, reports_steps=False):
         """What of the run, besides the loop, its route, parameters and
         measure, decides its result: for a record's key.
 
         Resolved values (the initial state, the bounds given, the step
         budget the stall rule applies, the solver's options with their
         defaults), so that two ways of asking for the same run have one
-        key.
+        key; ``resolve_extremes`` where given, as the run's route
+        (`reports_steps` or not) applies it: a route that reports its
+        solver's steps takes no resolution.
         """
         steps = None if self.steps is None else [
             self.steps.times, self.steps.levels]
-        return {'timepts': self.timepts, 'v': self.v, 'v steps': steps,
-                'initial state': self.x0,
-                'state_bounds': dict(sorted(self.bounds.items())),
-                'step_budget': self.new_guard().budget,
-                'solve_ivp_kwargs': self.kwargs}
+        settings = {'timepts': self.timepts, 'v': self.v, 'v steps': steps,
+                    'initial state': self.x0,
+                    'state_bounds': dict(sorted(self.bounds.items())),
+                    'step_budget': self.new_guard().budget,
+                    'solve_ivp_kwargs': self.kwargs}
+        resolution = self.options.resolve_extremes
+        if resolution is not None:
+            settings['resolve_extremes'] = 'solver steps' if reports_steps \
+                else resolution
+        return settings
 
     def new_guard(self):
         """A fresh guard (`DivergenceGuard.fresh`): each attempt of the run

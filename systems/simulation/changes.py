@@ -6,7 +6,14 @@ import numpy as np
 from blocks.checks import check_finite
 from systems.loops.checks import check_loop, validate_params
 from systems.loops.parameters import plant_parameters
-from systems.loops.signals import STEPS_ATTRIBUTE
+from systems.loops.signals import (
+    SLOPES_ATTRIBUTE,
+    STEPS_ATTRIBUTE,
+    LeftLimits,
+    Slopes,
+    signals_of,
+    slopes_of,
+)
 from systems.loops.steps import Steps
 from systems.simulation.arguments import time_and_setpoint, time_grid
 from systems.simulation.options import SimulationOptions
@@ -201,4 +208,35 @@ def simulate_with_change(loop, timepts, v, change_time, params_after, *,
         message=after.message if before.success else before.message)
     if isinstance(v, Steps):
         setattr(resp, STEPS_ATTRIBUTE, {'v': v})
+    slopes = _joined_slopes(before, after, joined)
+    if slopes is not None:
+        setattr(resp, SLOPES_ATTRIBUTE, slopes)
     return resp
+
+
+def _joined_slopes(first, second, joined):
+    """The `Slopes` of two runs joined where the second starts (None
+    where they have none): the change is a restart, the first run's last
+    point its left limit."""
+    before, after = slopes_of(first), slopes_of(second)
+    if before is None or after is None:
+        return None
+    instant, values = signals_of(first)
+
+    def last(values):
+        return {name: np.asarray(values[name])[-1:] for name in before.slopes}
+
+    def chained(*parts):
+        return {name: np.concatenate([part[name] for part in parts])
+                for name in parts[0]}
+
+    left = LeftLimits(
+        np.concatenate([before.left.time, instant[-1:], after.left.time]),
+        chained(before.left.values, last(values), after.left.values),
+        chained(before.left.slopes, last(before.slopes), after.left.slopes))
+    kinks = LeftLimits(
+        np.concatenate([before.kinks.time, after.kinks.time]),
+        chained(before.kinks.values, after.kinks.values),
+        chained(before.kinks.slopes, after.kinks.slopes))
+    return Slopes({name: joined(before.slopes[name], after.slopes[name])
+                   for name in before.slopes}, left, kinks)

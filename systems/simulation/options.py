@@ -38,20 +38,23 @@ NUMPY_SOLVER = 'LSODA'
 
 
 def _refuse(name, value, must):
-    raise ValueError(f"solve_ivp_kwargs[{name!r}] must be {must}, got "
-                     f"{value!r:.60}")
+    raise ValueError(f"{name} must be {must}, got {value!r:.60}")
 
 
-def _number(name, value, must, positive=True, infinite=False):
+def _number(name, value, must, positive=True, infinite=False,
+            name_of=None):
+    """`value` as a float, refused (as `name_of`, by default the entry
+    of ``solve_ivp_kwargs``) where it is not `must`."""
+    name_of = name_of or f"solve_ivp_kwargs[{name!r}]"
     if isinstance(value, bool) or np.ndim(value) != 0:
-        _refuse(name, value, must)
+        _refuse(name_of, value, must)
     try:
         number = float(value)
     except (TypeError, ValueError):
-        _refuse(name, value, must)
+        _refuse(name_of, value, must)
     if np.isnan(number) or (np.isinf(number) and not infinite) or \
             number < 0 or (positive and number == 0):
-        _refuse(name, value, must)
+        _refuse(name_of, value, must)
     return number
 
 
@@ -111,6 +114,13 @@ class SimulationOptions:
         The run continues one that ended at its first instant (as
         `simulate_with_change` continues): sampled blocks due there have
         run, their work is in the initial state.
+    resolve_extremes : float or None
+        Report the response where its signals may peak between the time
+        points: a route that reports its solver's steps (CVODE) at every
+        step it accepts, with the signals' slopes there
+        (`systems.loops.signals.Slopes`); the others on the time points
+        refined to this largest spacing [s] (`systems.simulation.grids.
+        refine`).  None: at the time points only.
     """
 
     initial_state: dict = None
@@ -120,12 +130,18 @@ class SimulationOptions:
     solve_ivp_kwargs: dict = None
     path: str = 'auto'
     continued: bool = False
+    resolve_extremes: float = None
 
     def __post_init__(self):
         given = self.solve_ivp_kwargs
         if not isinstance(given, dict | None):
             raise TypeError(f"solve_ivp_kwargs must be a dict of solve_ivp "
                             f"options, got {given!r:.60}")
+        if self.resolve_extremes is not None:
+            object.__setattr__(self, 'resolve_extremes', _number(
+                'resolve_extremes', self.resolve_extremes,
+                'a positive finite number of seconds (or None)',
+                name_of='resolve_extremes'))
         object.__setattr__(self, 'solve_ivp_kwargs',
                            {**DEFAULT_TOLERANCES, **(given or {})})
 

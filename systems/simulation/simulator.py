@@ -17,6 +17,7 @@ from systems.loops.signals import STEPS_ATTRIBUTE, signals_of
 from systems.simulation import numpy_path
 from systems.simulation.arguments import CheckedRun, check_count
 from systems.simulation.diagnosis import likely_causes, with_causes
+from systems.simulation.grids import resolved
 from systems.simulation.options import DEFAULT_SOLVER, SimulationOptions
 from systems.simulation.routes import choice
 
@@ -26,7 +27,7 @@ __all__ = ['simulate', 'simulate_batch']
 def simulate(loop, timepts, v, *, params=None, estimates=None,
              initial_state=None, state_bounds=None, step_budget=None,
              solve_ivp_method=DEFAULT_SOLVER, solve_ivp_kwargs=None,
-             path='auto', options=None):
+             path='auto', resolve_extremes=None, options=None):
     """Simulate a closed loop over `timepts` for a set-point `v`.
 
     Parameters
@@ -83,6 +84,15 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
         `control.input_output_response`, evaluated once per block per
         call), else python-control with a warning giving the reason.  The
         others insist on one path (an error says why it does not apply).
+    resolve_extremes : float, optional
+        Report the response also where its signals may peak between
+        `timepts` (for margins, `systems.verify`): on the CVODE route at
+        every step the solver accepts, with the signals' slopes there
+        (`systems.loops.signals.slopes_of`: where the requirements find
+        the extremes between the points); on the other routes at
+        `timepts` refined so that no two consecutive points are more than
+        this many seconds apart, and at every instant where the run
+        restarts (`systems.simulation.grids.refine`).
     options : SimulationOptions, optional
         All of the options above as one value (`sweep`, `verify` and
         `worst_case` pass theirs so), instead of the keywords.
@@ -122,11 +132,13 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
     options = _options(options, initial_state=initial_state,
                        state_bounds=state_bounds, step_budget=step_budget,
                        solve_ivp_method=solve_ivp_method,
-                       solve_ivp_kwargs=solve_ivp_kwargs, path=path)
+                       solve_ivp_kwargs=solve_ivp_kwargs, path=path,
+                       resolve_extremes=resolve_extremes)
     run = CheckedRun(loop, timepts, v, estimates, options)
     params = dict(params or {})
     validate_params(loop, params)
     route = choice.choose(loop, options.solve_ivp_method, options.path)
+    run = resolved(run, route.route.reports_steps)
     resp = route.run(run, params, route.options(run.kwargs, loop.nstates))
     _check_finite_outputs(loop, resp)
     return _with_steps(resp, run)
@@ -135,8 +147,8 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
 def simulate_batch(loop, timepts, v, variants, *, estimates=None,
                    initial_state=None, state_bounds=None, step_budget=None,
                    solve_ivp_method=DEFAULT_SOLVER, solve_ivp_kwargs=None,
-                   path='auto', batch_size=None, return_exceptions=False,
-                   options=None):
+                   path='auto', resolve_extremes=None, batch_size=None,
+                   return_exceptions=False, options=None):
     """Simulate a loop on many parameter variants.
 
     Each response is the one `simulate` gives for that variant.  On the
@@ -160,6 +172,8 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         Parameter overrides of each variant, as `simulate`'s `params`.
     estimates, initial_state, state_bounds, step_budget : optional
         As for `simulate`, shared by all variants.
+    resolve_extremes : float, optional
+        As for `simulate`.
     solve_ivp_method, solve_ivp_kwargs, path, options : optional
         As for `simulate` (solve_ivp's ``events``, ``dense_output`` and
         ``args`` are not available in a batch).
@@ -188,7 +202,8 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
     options = _options(options, initial_state=initial_state,
                        state_bounds=state_bounds, step_budget=step_budget,
                        solve_ivp_method=solve_ivp_method,
-                       solve_ivp_kwargs=solve_ivp_kwargs, path=path)
+                       solve_ivp_kwargs=solve_ivp_kwargs, path=path,
+                       resolve_extremes=resolve_extremes)
     run = CheckedRun(loop, timepts, v, estimates, options)
     variants = [dict(variant or {}) for variant in variants]
     validate_variants(loop, variants)
@@ -198,6 +213,7 @@ def simulate_batch(loop, timepts, v, variants, *, estimates=None,
         raise ValueError(f"solve_ivp options {refused} are not available "
                          "in a batch: use simulate")
     route = choice.choose(loop, options.solve_ivp_method, options.path)
+    run = resolved(run, route.route.reports_steps)
     results = [_with_steps(_checked(loop, result), run)
                for result in route.run_batch(
                    run, variants, route.options(run.kwargs, loop.nstates),

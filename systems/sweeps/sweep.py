@@ -67,7 +67,8 @@ class _Loop:
         if measure_key is None:
             self.keys = [f'{name}/{index}' for index in range(len(variants))]
             return
-        settings = {**run.settings(), 'path': self.path,
+        settings = {**run.settings(route.route.reports_steps),
+                    'path': self.path,
                     'method': self.method, 'measure': measure_key}
         self.keys = run_keys(loop_fingerprint(loop), settings, variants)
 
@@ -158,7 +159,8 @@ def sweep(loops, variants, timepts, v, *, estimates=None, executor=None,
         `simulate`'s options as one value, instead of the keywords.
     **simulate_kwargs
         `simulate`'s options (``solve_ivp_method``, ``solve_ivp_kwargs``,
-        ``initial_state``, ``state_bounds``, ``step_budget``, ``path``).
+        ``initial_state``, ``state_bounds``, ``step_budget``, ``path``,
+        ``resolve_extremes``).
 
     Returns
     -------

@@ -42,11 +42,13 @@ from numba import carray, njit, types
 from numba.extending import intrinsic
 
 from systems.simulation.compiled import sundials as cv
+from systems.simulation.compiled.recording import LEFT, STEP, record_step
 from systems.simulation.guard import stall_code
 
 __all__ = ['HEADER', 'NOT_FINITE', 'MODE', 'PIECE', 'integrate',
            'interpolate', 'inputs_at', 'array_of', 'pack_buffer', 'parts',
-           'STATUS', 'INFO', 'Info', 'info_of']
+           'STATUS', 'INFO', 'Info', 'info_of', 'record_step', 'STEP',
+           'LEFT', 'SLOPE_STEP']
 
 #: Entries before the parameters in the run's buffer.
 HEADER = 6
@@ -58,6 +60,12 @@ NOT_FINITE = 3
 #: Where the buffer says how the inputs are read, and when the piece of
 #: the run integrated began (`inputs_at`).
 MODE, PIECE = 4, 5
+
+#: Step [s, relative to max(1, |t|)] of the forward differences that give
+#: the outputs' slopes (the generated module's ``slopes``): small against
+#: every time constant of the loops (the current loop's 1 ms), large
+#: against the rounding of the outputs.
+SLOPE_STEP = 1e-7
 
 #: Codes `integrate` returns (CVODE's own failures are its negative flags).
 STATUS = {'done': 0, 'diverged': 1, 'not finite': 2, 'stalled': 3,
@@ -211,7 +219,7 @@ def _outside(yd, bounds, t, info):
 @njit(cache=True, nogil=True)
 def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
               first_step, bounds, budget, X, info, events, due, start,
-              discrete):
+              discrete, R):
     """One run: CVODE BDF from ``t_eval[0]`` to `tf`, states at `t_eval`.
 
     Parameters
@@ -251,11 +259,21 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
         The sampled blocks that run at the start.
     discrete : ctypes function
         The loop's ``discrete_callback(t, x, buffer, due)``.
+    R : ndarray (k, n + 2)
+        Where the accepted steps are recorded (`record_step`), each row
+        ``[t, kind, *x]``: kind `STEP` for a step's end and for the state
+        just after an event, `LEFT` for the state just before an event (at
+        its instant, before the event's work); ``k = 0`` records none.
+        Grown (a new array) as the steps need.
 
     Returns
     -------
-    int
+    filled : int
         Number of rows of `X` filled.
+    R : ndarray
+        The steps' record (the array given, or the one grown from it).
+    recorded : int
+        Number of rows of `R` filled.
     """
     n = x0.shape[0]
     m = t_eval.shape[0]
@@ -265,10 +283,12 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
     t_now = np.zeros(1)
     status = 0
     filled = 0
+    recorded = 0
+    record = R.shape[0] > 0
     y = dky = matrix = solver = memory = 0
     if L[cv.SUNContext_Create](0, hold[0:1].ctypes) != 0:
         info[INFO_STATUS] = STATUS_SETUP
-        return 0
+        return 0, R, 0
     context = hold[0]
     L[cv.SUNContext_ClearErrHandlers](context)     # errors come as flags
     y = L[cv.N_VNew_Serial](n, context)
@@ -335,6 +355,9 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
                 info[INFO_T] = t_now[0]
                 break
             at_event = event < nevents and t_now[0] >= t_stop
+            if record:
+                R, recorded = record_step(R, recorded, t_now[0],
+                                          LEFT if at_event else STEP, yd)
             while filled < m and (t_eval[filled] < t_now[0] or (
                     t_eval[filled] == t_now[0] and not at_event)):
                 flag = L[cv.CVodeGetDky](memory, t_eval[filled], 0, dky)
@@ -361,6 +384,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
             status = _outside(yd, bounds, t_event, info)
             if status != 0:
                 break
+            if record:          # the state just after the event
+                R, recorded = record_step(R, recorded, t_event, STEP, yd)
             while filled < m and t_eval[filled] <= t_event:
                 for i in range(n):
                     X[filled, i] = yd[i]
@@ -389,4 +414,5 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
     if y != 0:
         L[cv.N_VDestroy](y)
     L[cv.SUNContext_Free](hold[0:1].ctypes)
-    return filled
+    return filled, R, recorded
+

@@ -3,7 +3,8 @@
 ``evaluate`` (the loop's signals, derivatives and outputs at one instant,
 the lines `codegen` writes), the callbacks CVODE calls (``rhs``,
 ``jacobian``: forward differences, as SUNDIALS' own), odeint's
-(``odeint_rhs``, ``odeint_jacobian``), ``outputs`` at the reported times,
+(``odeint_rhs``, ``odeint_jacobian``), ``outputs`` at the reported times
+(and ``slopes``, with their slopes there),
 and at a sample instant ``signals`` and ``discrete`` (the lines of
 `sampling_code`), with ``discrete_callback`` for CVODE's driver
 (`systems.simulation.compiled.runtime.integrate`).
@@ -165,6 +166,38 @@ def outputs(times, X, buffer, Y):
         evaluate(times[j], X[j], p, u, dx, y, False, True)
         for i in range(Y.shape[0]):
             Y[i, j] = y[i]
+
+
+@njit(cache={cache}, error_model='numpy')
+def slopes(times, X, buffer, Y, S, direction):
+    """The outputs Y and their slopes S (noutputs, m) along the run at
+    the times, states X (m, n): differences of the outputs over a step
+    of the states along their derivatives, forward (`direction` 1) or
+    backward (-1: the slopes just before, where the inputs' ramps
+    turn); the inputs read as the buffer says (interpolated linearly, or
+    steps, which stand still)."""
+    p, T, U = runtime.parts(buffer, NP)
+    u = np.empty(max(NU, 1))
+    ahead = np.empty(max(NU, 1))
+    dx = np.empty(N)
+    x = np.empty(N)
+    y = np.empty(Y.shape[0])
+    y2 = np.empty(Y.shape[0])
+    for j in range(times.shape[0]):
+        t = times[j]
+        runtime.inputs_at(buffer, T, U, NU, t, u, False)
+        evaluate(t, X[j], p, u, dx, y, True, True)
+        h = direction * runtime.SLOPE_STEP * max(1.0, abs(t))
+        for i in range(N):
+            x[i] = X[j, i] + h * dx[i]
+        for m in range(NU):
+            ahead[m] = u[m]
+        if buffer[runtime.MODE] == 0.0:
+            runtime.inputs_at(buffer, T, U, NU, t + h, ahead, False)
+        evaluate(t + h, x, p, ahead, dx, y2, False, True)
+        for i in range(Y.shape[0]):
+            Y[i, j] = y[i]
+            S[i, j] = (y2[i] - y[i]) / h
 
 
 @njit(cache={cache}, error_model='numpy')

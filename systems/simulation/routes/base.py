@@ -44,11 +44,18 @@ class Route:
         'python-control'.
     failures : dict
         Status of a failed run -> what it means (for the errors raised).
+    reports_steps : bool
+        Whether it reports a run at its solver's steps (`reports_steps`).
     """
 
     name = None
     path = None
     failures = {}
+
+    #: Whether the route reports a run at its solver's steps, with the
+    #: signals' slopes, where ``resolve_extremes`` asks (else `simulate`
+    #: refines the run's time points to that resolution).
+    reports_steps = False
 
     @property
     def names(self):
@@ -197,6 +204,8 @@ class CompiledRoute(Route):
     def run(self, runner, run, params, method, options):
         probe_feedthrough(run.loop, run.x0, params, run.timepts[0])
         guard = run.new_guard()
+        if self.reports_steps and run.options.resolve_extremes is not None:
+            options = {**options, 'solver_steps': True}
         result = runner.run(run.timepts, run.v, run.x0,
                             runner.packed(params), bounds=guard.bounds,
                             budget=guard.budget, steps=run.steps,
@@ -228,7 +237,8 @@ class CompiledRoute(Route):
                     "or returned inf or NaN: the other paths raise the "
                     "block's own error there)")
             raise solver_failure(kernel_loop.loop, message)
-        return kernel_loop.response(result, run.v, params)
+        return kernel_loop.response(result, run.v, params, run.timepts,
+                                    run.steps)
 
     def failure(self, run):
         """What went wrong in a `Run` that is not done, in words."""

@@ -32,6 +32,7 @@ OPTIONS = CompiledRoute.OPTIONS
 
 class _CVODE(CompiledRoute):
     name = 'CVODE'
+    reports_steps = True
     failures = {
         'setup': "CVODE could not be set up (out of memory?)",
         'solver': "CVODE failed (its flag says why)",
@@ -69,12 +70,14 @@ class _Runner(CompiledRunner):
 
     def run(self, timepts, inputs, x0, P, *, rtol, atol, bounds, budget,
             max_step=0.0, first_step=0.0, t_eval=None, steps=None,
-            schedule=None):
+            schedule=None, solver_steps=False):
         """Integrate once (`runtime.integrate`); a `compiled.loop.Run`.
 
         `inputs` is (ninputs, len(timepts)); `t_eval` (default `timepts`)
         must start at ``timepts[0]``; `steps` and `schedule` as
-        `base.CompiledRunner.run` takes them.
+        `base.CompiledRunner.run` takes them; with `solver_steps` the run
+        reports its states at every step CVODE accepted (and just before
+        and after each event) besides `t_eval` (`KernelLoop.result`).
         """
         from systems.simulation.compiled import runtime
         kernel_loop = self.kernel_loop
@@ -84,15 +87,19 @@ class _Runner(CompiledRunner):
         events, due, start = self.events(schedule)
         X = np.empty((t_eval.size, loop.nstates))
         info = np.zeros(len(runtime.INFO))
-        filled = runtime.integrate(
+        R = np.empty((4 * t_eval.size if solver_steps else 0,
+                      loop.nstates + 2))
+        filled, R, recorded = runtime.integrate(
             self._functions, module.rhs.address, module.jacobian.address,
             buffer, np.ascontiguousarray(x0, dtype=float), t_eval,
             float(T[-1]), float(rtol), float(atol), float(max_step),
             float(first_step), np.asarray(bounds, dtype=float),
             float(budget), X, info, events, due, start,
-            kernel_loop.discrete)
+            kernel_loop.discrete, R)
         return self.kernel_loop.result(t_eval[:filled], X[:filled], buffer,
-                                       runtime.info_of(info))
+                                       runtime.info_of(info),
+                                       steps=R[:recorded] if solver_steps
+                                       else None)
 
 
 #: The route (registered in `systems.simulation.routes.REGISTRY`).

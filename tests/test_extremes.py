@@ -1,0 +1,297 @@
+"""Margins at the solver's own steps (issue 28, item 1).
+
+With ``resolve_extremes`` the CVODE route reports a run at every step
+it accepts, with the signals' slopes there; the requirements take their
+margins with the peaks of the cubics between the steps
+(`systems.requirements.extremes`).  What follows from that:
+
+* a grid sees no peak that the steps miss: every grid's margin is at
+  least the steps' margin (to the solver's tolerance), and refining the
+  grid (5 ms, 0.5 ms, 0.05 ms) brings its margin down towards the steps'
+  one;
+* the slopes are the signals' derivatives: the slope of ``theta`` is
+  ``omega``, that of ``yr`` is ``yr_dot`` (the loops output both);
+* the routes that do not report their steps refine the time points to
+  the resolution instead, with every restart instant.
+
+Solver: CVODE (BDF) at the default tolerances (rtol 1e-8, atol 1e-10).
+"""
+
+import numpy as np
+import pytest
+
+import blocks
+import systems
+from systems.loops.signals import slopes_of
+from systems.requirements import peak
+from systems.requirements.drive import drive_requirements
+from systems.requirements.extremes import critical_points, with_extremes
+from systems.requirements.kinds import Margins
+from systems.requirements.verification import margin_grid, restarts
+from systems.simulation.arguments import CheckedRun
+from systems.simulation.grids import RESOLUTION, refine
+from systems.simulation.options import SimulationOptions
+from systems.simulation.routes import choice
+from systems.sweeps.fingerprint import loop_fingerprint, run_keys
+
+T, V = systems.setpoint_steps((0.5, 2.5, -1.0), 3.0)
+
+REQUIREMENTS = {**drive_requirements(), 'current <= 16.2 A': peak('i', 16.2)}
+
+GRIDS = (None, 0.5e-3, 0.05e-3)     # the 5 ms samples, then refined
+
+
+def reports_steps(loop):
+    return choice.choose(loop, None, 'auto', warn=False).route.reports_steps
+
+
+def needs_cvode(loop):
+    if not reports_steps(loop):
+        pytest.skip("the CVODE route (which reports its steps) is not the "
+                    "route here: the grid fallback is tested below")
+
+
+LOOPS = {'adaptive': lambda: systems.adaptive_loop(monitor=False),
+         'pid': systems.pid_loop}
+
+
+def grids_against_steps(loop, requirements, params=None, setpoint=V):
+    """By how much each grid of `GRIDS` gives a larger margin than the
+    solver's steps, by requirement (in its unit), and the requirements'
+    units."""
+    measure = Margins(tuple(requirements.items()))
+    at_steps = measure(systems.simulate(loop, T, setpoint, params=params,
+                                        resolve_extremes=RESOLUTION))
+    grids = {}
+    for resolution in GRIDS:
+        fine, v = refine(T, setpoint, resolution,
+                         restarts([loop], T, setpoint))
+        grids[resolution] = measure(systems.simulate(loop, fine, v,
+                                                     params=params))
+    return {(name, requirements[name].unit): [grids[r][name] - margin
+                                              for r in GRIDS]
+            for name, margin in at_steps.items()}
+
+
+#: What a grid may find beyond the steps' cubics, by unit: the solver's
+#: relative tolerance (1e-8) of the signals' sizes (2.5 rad, 30 A, 100 V;
+#: the overshoot in % of a move of 0.5 rad or more).
+SOLVER = {'rad': 1e-8 * 2.5, 'A': 1e-8 * 30, 'V': 1e-8 * 100,
+          '%': 1e-8 * 2.5 * 100 / 0.5}
+
+
+def assert_grids_converge_to_the_steps(seen):
+    for (requirement, unit), more in seen.items():
+        # No grid finds a peak the steps and their cubics miss (beyond the
+        # solver's tolerance) ...
+        assert min(more) >= -SOLVER[unit], (requirement, more)
+        # ... and the finer the grid, the closer to the steps' margin:
+        # the 0.05 ms grid at least 6 times closer than the 0.5 ms one
+        # (a peak's top is missed by the square of the spacing, a value
+        # still rising at a restart by the spacing).
+        assert more[2] <= more[1] / 6 + SOLVER[unit], (requirement, more)
+
+
+@pytest.mark.parametrize('name', LOOPS)
+@pytest.mark.parametrize('params', [{}, {'a2': 131.0}],
+                         ids=['nominal', 'payload x3'])
+def test_every_grid_sees_no_more_than_the_steps_and_converges_to_them(
+        name, params):
+    loop = LOOPS[name]()
+    needs_cvode(loop)
+    seen = grids_against_steps(loop, REQUIREMENTS, params)
+    assert_grids_converge_to_the_steps(seen)
+    for requirement, more in seen.items():      # measured: 2e-6 at most
+        assert more[2] <= 3e-6, (requirement, more)     # (in its unit)
+
+
+def test_a_current_spike_between_the_samples_is_seen_without_a_grid():
+    # The current's peak after a move lasts about a millisecond: on the
+    # 5 ms samples alone it passes (27.9 A), at the solver's steps, with
+    # no grid, it is seen as the 0.05 ms grid sees it (28.6 A).
+    loop = systems.adaptive_loop(monitor=False)
+    needs_cvode(loop)
+    params = {'a2': 131.0}                   # three times the payload
+    requirement = peak('i', 28.2)
+    coarse = requirement.margin(systems.simulate(loop, T, V, params=params))
+    resp = systems.simulate(loop, T, V, params=params,
+                            resolve_extremes=RESOLUTION)
+    fine, v = refine(T, V, 0.05e-3, restarts([loop], T, V))
+    dense = requirement.margin(systems.simulate(loop, fine, v,
+                                                params=params))
+    assert coarse > 0 > dense
+    # (the grid's own miss of the top: 2e-6 A)
+    assert 0 <= dense - requirement.margin(resp) < 3e-6
+    assert resp.time.size < refine(T, V, RESOLUTION)[0].size / 2
+
+
+def test_a_pulse_in_time_that_the_solver_steps_over_needs_max_step():
+    # The limit of margins at the solver's steps, documented: a block's
+    # output that is a 1 ms pulse in time of its own (a hat in the current
+    # command, at 1.0025 s, in a calm stretch of the run) is felt by no
+    # state the solver resolves until a step lands on it, and CVODE's
+    # steps there are longer than the pulse: the run and its margin miss
+    # it.  A largest step (max_step) shorter than the pulse makes the
+    # solver step through it, and the margin sees it.
+    from tests.test_verify import spiking_loop
+    loop = spiking_loop()
+    needs_cvode(loop)
+    requirement = peak('i_ref', 20.0)
+    missed = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION)
+    assert requirement.margin(missed) > 0
+    stepped = np.diff(missed.time[(missed.time > 0.99) &
+                                  (missed.time < 1.02)])
+    assert stepped.max() > 1e-3          # steps longer than the pulse
+    seen = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION,
+                            solve_ivp_kwargs={'max_step': 0.25e-3})
+    assert requirement.margin(seen) < -5
+
+
+@pytest.mark.parametrize('name', LOOPS)
+def test_the_slopes_are_the_derivatives(name):
+    loop = LOOPS[name]()
+    needs_cvode(loop)
+    resp = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION)
+    slopes = slopes_of(resp)
+    assert set(slopes.slopes) == {*resp.output_labels, 'v'}
+    for signal, derivative in (('theta', 'omega'), ('yr', 'yr_dot'),
+                               ('yr_dot', 'yr_ddot')):
+        expected = resp.outputs[derivative]
+        assert np.allclose(slopes.slopes[signal], expected, rtol=1e-5,
+                           atol=1e-5 * np.abs(expected).max())
+    assert not np.any(slopes.slopes['v'])          # steps stand still
+    # Just before each jump the set-point is still the former level.
+    left = slopes.left
+    assert np.array_equal(left.time, V.jumps(T[0], T[-1]))
+    assert np.array_equal(left.values['v'], V.at(left.time - 1e-6))
+    k = np.searchsorted(resp.time, left.time)
+    assert np.allclose(left.values['theta'], resp.outputs['theta'][k],
+                       rtol=0, atol=1e-9)          # the angle is continuous
+
+
+def test_a_digital_loop_is_resolved_at_its_samples_too():
+    # The voltage is largest just before a sample (it creeps up while the
+    # command is held): the steps' margin takes the value there, which a
+    # grid approaches as its spacing shrinks.
+    loop = systems.pid_loop(digital=blocks.Digital(0.002))
+    needs_cvode(loop)
+    assert_grids_converge_to_the_steps(grids_against_steps(
+        loop, {'voltage': peak('u', 24.0), 'current': peak('i', 10.0)}))
+
+
+def test_a_set_point_given_as_samples_turns_at_the_ends_of_its_ramps():
+    # Given as samples, the set-point ramps over one 5 ms interval at each
+    # move: the slopes of the signals it drives turn there, and the cubic
+    # of the interval before a ramp ends with the slopes just before it.
+    loop = systems.pid_loop()
+    needs_cvode(loop)
+    samples = np.asarray(V)
+    resp = systems.simulate(loop, T, samples, resolve_extremes=RESOLUTION)
+    turns = slopes_of(resp).kinks.time
+    assert turns.size == 2 * (V.jumps(T[0], T[-1]).size)    # two a ramp
+    assert_grids_converge_to_the_steps(grids_against_steps(
+        loop, REQUIREMENTS, setpoint=samples))
+
+
+def test_hermite_critical_points():
+    # p(s) = s^3 - s^2 on [0, 1]: p(0) = p(1) = 0, slopes 0 and 1; its
+    # only critical point inside is s = 2/3.
+    which, s = critical_points(*(np.array([x]) for x in (0.0, 0.0, 0.0,
+                                                            1.0)))
+    assert which.tolist() == [0] and np.isclose(s[0], 2 / 3)
+    # A line has none; nor has a cubic whose peak lies outside.
+    assert critical_points(*(np.array([x]) for x in (0.0, 1.0, 1.0,
+                                                     1.0)))[0].size == 0
+    assert critical_points(*(np.array([x]) for x in (0.0, 1.0, 2.0,
+                                                     2.0)))[0].size == 0
+
+
+def test_with_extremes_finds_a_peak_between_two_points():
+    from systems.loops.signals import LeftLimits, Signals, Slopes
+    t = np.array([0.0, 1.0])
+    x = Signals({'x': np.array([0.0, 0.0])})     # sin(pi t) at 0 and 1
+    none = LeftLimits(np.zeros(0), {}, {})
+    slopes = Slopes({'x': np.array([np.pi, -np.pi])}, none, none)
+    t2, x2 = with_extremes(t, x, slopes, {'x'})
+    assert t2.size == 3 and np.isclose(t2[1], 0.5)
+    assert np.isclose(x2['x'][1], np.pi / 4)    # the cubic's top
+
+
+def test_the_other_routes_refine_the_points_instead():
+    # A 2.3 ms digital PID (its samples fall between the 0.5 ms points),
+    # one move and back, 1 s each (a sampled run restarts the numpy path's
+    # solver at every sample: a few seconds a simulated second).
+    loop = systems.pid_loop(digital=blocks.Digital(0.0023))
+    t, v = systems.setpoint_steps((0.5, 0.0), 1.0)
+    resp = systems.simulate(loop, t, v, path='numpy',
+                            resolve_extremes=RESOLUTION)
+    assert slopes_of(resp) is None
+    assert np.max(np.diff(resp.time)) <= RESOLUTION * (1 + 1e-9)
+    instants = restarts([loop], t, v)
+    k = np.searchsorted(resp.time, instants)
+    nearest = np.minimum(np.abs(resp.time[k] - instants),
+                         np.abs(resp.time[k - 1] - instants))
+    assert nearest.max() < 1e-9       # every sample and jump a point
+    assert not np.all(np.isin(instants, refine(t, v, RESOLUTION)[0]))
+    fine, _ = refine(t, v, RESOLUTION, instants)
+    assert np.array_equal(resp.time, fine)
+
+
+def test_a_key_holds_what_the_route_makes_of_the_resolution():
+    loop = systems.pid_loop()
+    run = CheckedRun(loop, T, V, None,
+                     SimulationOptions(resolve_extremes=RESOLUTION))
+    other = CheckedRun(loop, T, V, None,
+                       SimulationOptions(resolve_extremes=2 * RESOLUTION))
+    plain = CheckedRun(loop, T, V, None, SimulationOptions())
+    # At the solver's steps the resolution decides nothing ...
+    fingerprint = loop_fingerprint(loop)
+    assert run_keys(fingerprint, run.settings(True), [{}]) == \
+        run_keys(fingerprint, other.settings(True), [{}]) != \
+        run_keys(fingerprint, run.settings(False), [{}])
+    assert run.settings(True)['resolve_extremes'] == 'solver steps'
+    # ... on a grid it does; without it, the key is as before.
+    assert run.settings(False)['resolve_extremes'] == RESOLUTION
+    assert 'resolve_extremes' not in plain.settings(False)
+
+
+@pytest.mark.parametrize('value', [0, -1e-3, float('inf'), float('nan'),
+                                   'fine', True])
+def test_a_resolution_that_is_no_time_is_refused(value):
+    with pytest.raises(ValueError, match='resolve_extremes'):
+        SimulationOptions(resolve_extremes=value)
+
+
+def test_verify_takes_its_resolution_once():
+    options = SimulationOptions(resolve_extremes=RESOLUTION)
+    with pytest.raises(TypeError, match='resolution='):
+        margin_grid([systems.pid_loop()], T, V, RESOLUTION, options,
+                    'verify')
+    with pytest.raises(ValueError, match='resolution'):
+        margin_grid([systems.pid_loop()], T, V, 0.0, SimulationOptions(),
+                    'verify')
+    timepts, v, resolved = margin_grid([systems.pid_loop()], T, V,
+                                       RESOLUTION, SimulationOptions(),
+                                       'verify')
+    assert timepts is T and resolved.resolve_extremes == RESOLUTION
+
+
+def test_a_change_during_the_run_is_a_restart_of_the_steps():
+    # simulate_with_change joins two runs: the change instant is where
+    # the second restarts, the first run's last values its left limit.
+    loop = systems.adaptive_loop(monitor=False)
+    needs_cvode(loop)
+    change, after = 4.0, {'a2': 131.0}
+    resp = systems.simulate_with_change(loop, T, V, change, after,
+                                        resolve_extremes=RESOLUTION)
+    slopes = slopes_of(resp)
+    assert change in slopes.left.time
+    assert all(values.size == slopes.left.time.size
+               for values in slopes.left.values.values())
+    measure = Margins(tuple(drive_requirements().items()))
+    fine, v = refine(T, V, 0.05e-3, restarts([loop], T, V))
+    grid = measure(systems.simulate_with_change(loop, fine, V.on(fine),
+                                                change, after))
+    for name, margin in measure(resp).items():
+        unit = REQUIREMENTS[name].unit
+        assert grid[name] >= margin - SOLVER[unit], name
