@@ -292,6 +292,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
     context = hold[0]
     L[cv.SUNContext_ClearErrHandlers](context)     # errors come as flags
     y = L[cv.N_VNew_Serial](n, context)
+    if y != 0:
+        L[cv.N_VEnableFusedOps_Serial](y, 1)
     dky = L[cv.N_VNew_Serial](n, context)
     matrix = L[cv.SUNDenseMatrix](n, n, context)
     if y != 0 and matrix != 0:

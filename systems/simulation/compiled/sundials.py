@@ -64,6 +64,7 @@ _SIGNATURES = {
     'N_VGetArrayPointer': ('core', _DP, [_H]),           # (v) -> double*
     'N_VDestroy': ('core', None, [_H]),
     'N_VNew_Serial': ('nvecserial', _H, [_IDX, _H]),     # (n, ctx)
+    'N_VEnableFusedOps_Serial': ('nvecserial', _I, [_H, _I]),
     'SUNDenseMatrix': ('sunmatrixdense', _H, [_IDX, _IDX, _H]),
     'SUNDenseMatrix_Data': ('sunmatrixdense', _DP, [_H]),  # column-major
     'SUNMatDestroy': ('core', None, [_H]),
