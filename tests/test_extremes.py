@@ -23,7 +23,7 @@ import pytest
 import blocks
 import systems
 from systems.loops.signals import slopes_of
-from systems.requirements import peak
+from systems.requirements import always, below, eventually, peak, within
 from systems.requirements.drive import drive_requirements
 from systems.requirements.extremes import critical_points, with_extremes
 from systems.requirements.kinds import Margins
@@ -125,6 +125,36 @@ def test_a_current_spike_between_the_samples_is_seen_without_a_grid():
     assert resp.time.size < refine(T, V, RESOLUTION)[0].size / 2
 
 
+@pytest.mark.parametrize('name', LOOPS)
+def test_the_steps_margins_do_not_depend_on_the_spacing_of_the_points(
+        name):
+    # CVODE steps as the plant needs, wherever the response is reported,
+    # and the margins read the signals where the windows open (a move's
+    # settling time, an `eventually` from 3.2071 s, an `always` over 1.8
+    # ms): the 5 ms points, 1 ms points, or 2.7 ms points on which no
+    # jump of the set-point falls give the same margins, to the solver's
+    # tolerance (measured: 1e-10 at most; without the windows' edges the
+    # `eventually` moves by 1e-3 rad from one grid to another).
+    loop = LOOPS[name]()
+    needs_cvode(loop)
+    windows = {'theta soon below 2 rad': eventually(below('theta', 2.0),
+                                                    3.2071, 3.3),
+               'current in 1.8 ms': always(within('i', 30.0, unit='A'),
+                                           3.0013, 3.0031)}
+    requirements = {**REQUIREMENTS, **windows}
+    measure = Margins(tuple(requirements.items()))
+    grids = (T, systems.setpoint_steps((0.5, 2.5, -1.0), 3.0, dt=1e-3)[0],
+             np.linspace(T[0], T[-1], 3335))
+    assert not np.isin(V.jumps(T[0], T[-1]), grids[2]).any()
+    first, *others = (measure(systems.simulate(
+        loop, timepts, V, resolve_extremes=RESOLUTION)) for timepts in grids)
+    for margins in others:
+        for requirement, margin in margins.items():
+            unit = requirements[requirement].unit
+            assert abs(margin - first[requirement]) <= SOLVER[unit], \
+                (requirement, margin, first[requirement])
+
+
 def test_a_pulse_in_time_that_the_solver_steps_over_needs_max_step():
     # The limit of margins at the solver's steps, documented: a block's
     # output that is a 1 ms pulse in time of its own (a hat in the current
@@ -215,6 +245,27 @@ def test_with_extremes_finds_a_peak_between_two_points():
     t2, x2 = with_extremes(t, x, slopes, {'x'})
     assert t2.size == 3 and np.isclose(t2[1], 0.5)
     assert np.isclose(x2['x'][1], np.pi / 4)    # the cubic's top
+
+
+def test_with_extremes_adds_a_point_at_each_edge_between_two_points():
+    from systems.loops.signals import LeftLimits, Signals, Slopes
+    t = np.array([0.0, 1.0, 2.0])
+    x = Signals({'x': t.copy()})               # x = t: no peak inside
+    none = LeftLimits(np.zeros(0), {}, {})
+    slopes = Slopes({'x': np.ones(3)}, none, none)
+    # An edge inside an interval gets a point; one at a point, or outside
+    # the record, none.
+    t2, x2 = with_extremes(t, x, slopes, {'x'}, [0.25, 1.0, 2.5, -1.0])
+    assert t2.tolist() == [0.0, 0.25, 1.0, 2.0]
+    assert np.allclose(x2['x'], t2)
+
+
+def test_a_window_gives_its_edges_at_the_first_point():
+    t = np.linspace(1.0, 2.0, 11)
+    requirement = always(within('i', 10.0), 0.25, 0.5)
+    assert sorted(requirement.edges(t, {})) == [1.25, 1.5]
+    assert always(within('i', 10.0)).edges(t, {}).tolist() == [1.0]
+    assert within('i', 10.0).edges(t, {}).size == 0
 
 
 def test_the_other_routes_refine_the_points_instead():

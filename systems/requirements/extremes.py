@@ -22,7 +22,11 @@ jump: the response holds the value just after) ends with the signals'
 values and slopes just before (`systems.loops.signals.LeftLimits`), and a
 point is added just before the restart (`BEFORE`): where a signal is
 largest as the run reaches a restart (an angle still creeping up when the
-set-point moves on), the margin sees it.
+set-point moves on), the margin sees it.  Where a requirement's window
+opens or closes between two points (`settles` half a second after a
+move, `always` from 1.2 s on: `Requirement.edges`), a point is added
+there too: the margin then reads the signals where the window does,
+whatever the spacing of the time points.
 """
 
 import itertools
@@ -44,15 +48,19 @@ END_FRACTION = 1e-9
 BEFORE = 4e-9
 
 
-def resolved_signals(resp, reads):
+def resolved_signals(resp, reads, requirements=()):
     """The time points and signals of a response (`signals_of`), with
     the peaks between its solver's steps of the signals `reads` names
-    (`with_extremes`) where the response has their slopes."""
+    and the edges of the windows of `requirements`
+    (`systems.requirements.Requirement.edges`), where the response has
+    the signals' slopes (`with_extremes`)."""
     t, signals = signals_of(resp)
     slopes = slopes_of(resp)
     if slopes is None:
         return t, signals
-    return with_extremes(t, signals, slopes, reads)
+    edges = np.concatenate([np.zeros(0), *(r.edges(t, signals)
+                                           for r in requirements)])
+    return with_extremes(t, signals, slopes, reads, edges)
 
 
 def critical_points(p0, m0, p1, m1):
@@ -109,7 +117,7 @@ def _hermite(p0, m0, p1, m1, s):
     return np.where((p0 == p1) & (m0 == 0) & (m1 == 0), p0, value)
 
 
-def with_extremes(t, signals, slopes, reads):
+def with_extremes(t, signals, slopes, reads, edges=()):
     """`t` and `signals` with the instants where the signals peak between
     consecutive points.
 
@@ -126,14 +134,18 @@ def with_extremes(t, signals, slopes, reads):
         The signals the requirements read: each, and the difference of
         each two of one unit (`systems.loops.signals.unit_of`), is
         searched for its peaks.
+    edges : array_like, optional
+        Instants [s] where the signals' values count besides (the edges
+        of the requirements' windows): each between two points gets one.
 
     Returns
     -------
     t : ndarray
     signals : Signals
         The signals of `reads`, with the critical points of those cubics
-        inside each interval (`critical_points`) and a point just before
-        each restart, each signal there by its own cubic; the others are
+        inside each interval (`critical_points`), a point just before
+        each restart and one at each of `edges` between two points, each
+        signal there by its own cubic; the others are
         left out (the requirements read only `reads`).
     """
     names = [name for name in signals
@@ -168,7 +180,7 @@ def with_extremes(t, signals, slopes, reads):
              for part in ends_of]
     found = [critical_points(*atoms) if moving else (np.zeros(0, int),
                                                        np.zeros(0)),
-             _before_restarts(t, h, ends[0])]
+             _before_restarts(t, h, ends[0]), _at_edges(t, h, edges)]
     interval = np.concatenate([which for which, _ in found])
     s = np.concatenate([fraction for _, fraction in found])
     if not s.size:
@@ -199,6 +211,17 @@ def _before_restarts(t, h, ends):
     offset = BEFORE * np.maximum(1.0, np.abs(t[ends + 1]))
     room = h[ends] > 2 * offset
     return ends[room], 1 - offset[room] / h[ends][room]
+
+
+def _at_edges(t, h, edges):
+    """The intervals and positions of the `edges` strictly inside one
+    (farther than `END_FRACTION` of it from its ends)."""
+    edges = np.asarray(edges, float)
+    edges = edges[(edges > t[0]) & (edges < t[-1])]
+    k = np.clip(np.searchsorted(t, edges, 'right') - 1, 0, h.size - 1)
+    s = (edges - t[k]) / h[k]
+    inside = (s > END_FRACTION) & (s < 1 - END_FRACTION)
+    return k[inside], s[inside]
 
 
 def _unmatched_jumps(t, jumps, ends):

@@ -28,8 +28,11 @@ loop's outputs and the set-point ``v``), built from
 Points of evaluation: a margin is evaluated at the response's time
 points, and, on a response reported at its solver's steps (simulate's
 ``resolve_extremes`` on CVODE), at the peaks of the signals' cubics
-between them (`systems.requirements.extremes`); window edges are matched
-to within `EDGE_TOLERANCE`.  `systems.verify` and `systems.worst_case`
+between them and at the edges of the margin's windows
+(`~Requirement.edges`: a move's ``after``, an `always` or `eventually`
+window; `systems.requirements.extremes`), so that the margin does not
+depend on the spacing of the time points; window edges are matched to
+within `EDGE_TOLERANCE`.  `systems.verify` and `systems.worst_case`
 ask for the solver's steps, or, on the other routes, a grid refined to a
 stated resolution (0.5 ms by default, half the nominal current loop's
 time constant), so that a 1 ms current spike between the 5 ms samples of
@@ -122,14 +125,24 @@ class MoveRequirement(Requirement):
     def with_limit(self, limit):
         return replace(self, limit=check_number(limit))
 
+    def edges(self, t, signals):
+        """Where each move's check starts: `after` seconds after it."""
+        if self.after == 0:
+            return np.zeros(0)
+        return np.array([t[move.first] + self.after
+                         for move in self._moves(t, signals)])
+
     def trace(self, t, signals):
         value = np.full(t.shape, np.inf)
-        jumps = getattr(signals, 'jumps', {}).get('v')
-        for k, move in enumerate(moves(t, signals['v'], signals['theta'],
-                                       jumps)):
+        for k, move in enumerate(self._moves(t, signals)):
             span = slice(move.first, move.stop)
             value[span] = self.on_move(t, signals, k, move, span)
         return np.minimum.accumulate(value[::-1])[::-1]
+
+    @staticmethod
+    def _moves(t, signals):
+        jumps = getattr(signals, 'jumps', {}).get('v')
+        return moves(t, signals['v'], signals['theta'], jumps)
 
     def on_move(self, t, signals, k, move, span):
         """The margin at the points `span` of move `k` (``+inf`` where
@@ -244,6 +257,8 @@ class Margins:
         return set().union(*(r.signals() for _, r in self.requirements))
 
     def __call__(self, resp):
-        t, signals = resolved_signals(resp, self.signals())
+        t, signals = resolved_signals(
+            resp, self.signals(),
+            [requirement for _, requirement in self.requirements])
         return {name: requirement.margin_of(t, signals)
                 for name, requirement in self.requirements}

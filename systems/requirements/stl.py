@@ -78,8 +78,36 @@ class Requirement:
         ValueError
             For a signal with values that are not finite.
         """
-        t, signals = resolved_signals(resp, self.signals())
+        t, signals = resolved_signals(resp, self.signals(), [self])
         return self.margin_of(t, signals)
+
+    def edges(self, t, signals):
+        """The instants where the windows of its margin open or close.
+
+        The margin is the robustness at the first time point: where a
+        window it reads (`always`, `eventually`, a move's ``after``) has
+        an edge between two points, the value there counts, and a
+        response reported at its solver's steps gets a point there
+        (`systems.requirements.extremes`), so that the margin does not
+        depend on where the time points fall.  None by default (a
+        predicate reads every point alike); a kind of one's own with
+        windows gives them here.  Windows nested in windows are read at
+        the points (steps, peaks and these edges), as in discrete-time
+        STL.
+
+        Parameters
+        ----------
+        t : ndarray
+            The response's time points.
+        signals : systems.loops.signals.Signals
+            Its signals there.
+
+        Returns
+        -------
+        ndarray
+            Instants [s], in any order.
+        """
+        return np.zeros(0)
 
     def margin_of(self, t, signals):
         """`margin` from time points and a dict of signal arrays."""
@@ -106,6 +134,9 @@ class OnFormula(Requirement):
 
     def signals(self):
         return self.formula.signals()
+
+    def edges(self, t, signals):
+        return self.formula.edges(t, signals)
 
     @property
     def limit_slope(self):
@@ -262,6 +293,12 @@ class Temporal(OnFormula):
             f'[{self.start:g}, {self.end:g}]'
         return f'{self.word}{window}({self.formula.name})'
 
+    def edges(self, t, signals):
+        """Its window's edges at the first point, and its formula's."""
+        own = np.array([t[0] + self.start, t[0] + self.end])
+        return np.concatenate([own[np.isfinite(own)],
+                               self.formula.edges(t, signals)])
+
     def trace(self, t, signals):
         x = np.asarray(self.formula.trace(t, signals), dtype=float)
         x = np.broadcast_to(x, t.shape)
@@ -328,6 +365,9 @@ class Combination(Requirement):
 
     def signals(self):
         return set().union(*(f.signals() for f in self.formulas))
+
+    def edges(self, t, signals):
+        return np.concatenate([f.edges(t, signals) for f in self.formulas])
 
     def trace(self, t, signals):
         out = self.formulas[0].trace(t, signals)
