@@ -131,10 +131,10 @@ def test_the_steps_margins_do_not_depend_on_the_spacing_of_the_points(
     # CVODE steps as the plant needs, wherever the response is reported,
     # and the margins read the signals where the windows open (a move's
     # settling time, an `eventually` from 3.2071 s, an `always` over 1.8
-    # ms): the 5 ms points, 1 ms points, or 2.7 ms points on which no
-    # jump of the set-point falls give the same margins, to the solver's
-    # tolerance (measured: 1e-10 at most; without the windows' edges the
-    # `eventually` moves by 1e-3 rad from one grid to another).
+    # ms): the 5 ms points, 1 ms points, 2.7 ms points or three points on
+    # which no jump of the set-point falls give the same margins, to the
+    # solver's tolerance (measured: 1e-10 at most; without the windows'
+    # edges the `eventually` moves by 1e-3 rad from one grid to another).
     loop = LOOPS[name]()
     needs_cvode(loop)
     windows = {'theta soon below 2 rad': eventually(below('theta', 2.0),
@@ -143,11 +143,16 @@ def test_the_steps_margins_do_not_depend_on_the_spacing_of_the_points(
                                            3.0013, 3.0031)}
     requirements = {**REQUIREMENTS, **windows}
     measure = Margins(tuple(requirements.items()))
+    # Three points only: the record of the steps grows from room for 12
+    # rows to all of them (about 1,200).
     grids = (T, systems.setpoint_steps((0.5, 2.5, -1.0), 3.0, dt=1e-3)[0],
-             np.linspace(T[0], T[-1], 3335))
+             np.linspace(T[0], T[-1], 3335), np.array([T[0], 4.5, T[-1]]))
     assert not np.isin(V.jumps(T[0], T[-1]), grids[2]).any()
-    first, *others = (measure(systems.simulate(
-        loop, timepts, V, resolve_extremes=RESOLUTION)) for timepts in grids)
+    responses = [systems.simulate(loop, timepts, V,
+                                  resolve_extremes=RESOLUTION)
+                 for timepts in grids]
+    assert responses[3].time.size > 50 * 12
+    first, *others = (measure(resp) for resp in responses)
     for margins in others:
         for requirement, margin in margins.items():
             unit = requirements[requirement].unit

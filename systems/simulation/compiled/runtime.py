@@ -358,8 +358,9 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
                 break
             at_event = event < nevents and t_now[0] >= t_stop
             if record:
-                R, recorded = record_step(R, recorded, t_now[0],
-                                          LEFT if at_event else STEP, yd)
+                R = record_step(R, recorded, t_now[0],
+                                LEFT if at_event else STEP, yd)
+                recorded += 1
             while filled < m and (t_eval[filled] < t_now[0] or (
                     t_eval[filled] == t_now[0] and not at_event)):
                 flag = L[cv.CVodeGetDky](memory, t_eval[filled], 0, dky)
@@ -387,7 +388,8 @@ def integrate(L, rhs, jac, buffer, x0, t_eval, tf, rtol, atol, max_step,
             if status != 0:
                 break
             if record:          # the state just after the event
-                R, recorded = record_step(R, recorded, t_event, STEP, yd)
+                R = record_step(R, recorded, t_event, STEP, yd)
+                recorded += 1
             while filled < m and t_eval[filled] <= t_event:
                 for i in range(n):
                     X[filled, i] = yd[i]
