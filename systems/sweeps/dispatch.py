@@ -74,9 +74,9 @@ class Memory:
         return Claim([k for k in keys if k not in self._results],
                      [k for k in keys if k in self._results], [])
 
-    def write(self, key, result, replace=False):
-        self._results[key] = result
-        return True
+    def write(self, results, replace=()):
+        self._results.update(results)
+        return list(results)
 
     def results(self, keys):
         return {k: self._results[k] for k in keys if k in self._results}
@@ -282,8 +282,12 @@ class Dispatch:
             self._halt(f"a task failed in the executor ({_named(error)})",
                        error)
             return
+        results = {}
         for (key, index), outcome in zip(runs, outcomes, strict=True):
-            self._take(plan, key, index, outcome, remote)
+            result = self._result(plan, index, outcome, remote)
+            if result is not None:
+                results[key] = result
+        self._store(results)
         self._release([key for key, _ in runs])
 
     def _release(self, keys):
@@ -293,9 +297,10 @@ class Dispatch:
             self._halt(f"the store could not be written ({_named(error)})",
                        error)
 
-    def _take(self, plan, key, index, outcome, remote=False):
-        """Store one run's outcome, or stop the sweep for it (`remote`:
-        it comes from the executor's worker)."""
+    def _result(self, plan, index, outcome, remote=False):
+        """The `Result` to store of one run's outcome, or None where the
+        outcome stops the sweep instead (`remote`: it comes from the
+        executor's worker)."""
         where = f"loop '{plan.name}', variant {index}"
         name = measure_name(self.measure)
         if isinstance(outcome, MeasureFailed):
@@ -304,7 +309,7 @@ class Dispatch:
                 "stored for that run)", received(outcome.error), plan.name,
                 index,
                 outcome.traceback if remote else None))
-            return
+            return None
         if isinstance(outcome, Crashed):
             self._raised(Raised(
                 f"the simulation of {where} raised it, which is no "
@@ -312,7 +317,7 @@ class Dispatch:
                 "bug in a block?): nothing is stored for that run",
                 received(outcome.error), plan.name, index,
                 outcome.traceback if remote else None))
-            return
+            return None
         if isinstance(outcome, Finished):
             try:
                 value = storable(outcome.value, 'its value')
@@ -321,21 +326,27 @@ class Dispatch:
                            f"store cannot hold on {where}: {error}", error,
                            MeasureError, measure=name, loop=plan.name,
                            index=index, value=outcome.value)
-                return
-            result = Result(True, None, value, plan.path, outcome.seconds)
-        elif isinstance(outcome, Failed):
-            result = Result(False, outcome.error, None, plan.path,
-                            outcome.seconds)
-        else:
-            raise TypeError(f"unknown outcome {outcome!r:.60}")
+                return None
+            return Result(True, None, value, plan.path, outcome.seconds)
+        if isinstance(outcome, Failed):
+            return Result(False, outcome.error, None, plan.path,
+                          outcome.seconds)
+        raise TypeError(f"unknown outcome {outcome!r:.60}")
+
+    def _store(self, results):
+        """Store a task's results (key -> `Result`) in one transaction;
+        where it cannot be written, none is kept and the sweep stops."""
+        if not results:
+            return
         try:
-            self.store.write(key, result, replace=key in self.replace)
+            self.store.write(results, self.replace)
         except Exception as error:      # sqlite3.Error: a full disk, say
             self._halt(f"the store could not be written ({_named(error)})",
                        error)
             return
-        self.results[key] = result
-        self._count(result)
+        for key, result in results.items():
+            self.results[key] = result
+            self._count(result)
 
     def _count(self, result):
         self.failed += not result.ok

@@ -3,7 +3,8 @@
 One file holds any number of studies side by side.  A record (the result
 of one run: its measure's value, or the error of a failed simulation) is
 kept under its key, the hash of everything that determines it
-(`systems.sweeps.fingerprint`), written in a transaction of its own, so that a
+(`systems.sweeps.fingerprint`); the records of a task (the runs a worker
+computed together, 64 at most) are written in one transaction, so that a
 killed process or a full disk never leaves half a record, and stored once
 whatever the number of processes writing.  A study (one call of `sweep`)
 lists its runs (loop, variant, key); a record shared by two studies is
@@ -353,20 +354,31 @@ class Store:
                                       name='sweep-store-heartbeat')
         self._beat.start()
 
-    def write(self, key, result, replace=False):
-        """Store one record, in a transaction of its own.
+    def write(self, results, replace=()):
+        """Store records, all in one transaction (a task's: all of them
+        or, where the disk is full, none).
 
-        Returns whether it was stored (False: another process stored the
-        same run first, and its record stands).  Its claim goes with
-        `release` (a claim on a stored run is void anyway).
+        `results` maps each key to its `Result`; a key in `replace`
+        replaces a record there (a corrupt one), any other is stored
+        only where none is (another process may have stored the same run
+        first: its record stands).  Returns the keys stored.  Their
+        claims go with `release` (a claim on a stored run is void
+        anyway).
         """
-        verb = 'INSERT OR REPLACE' if replace else 'INSERT OR IGNORE'
+        now, version = time.time(), toolbox_version()
+        stored = []
         with _Transaction(self._connection) as db:
-            return db.execute(
-                f'{verb} INTO records VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)',
-                (key, int(result.ok), result.error, dumps(result.metrics),
-                 result.path, result.seconds, self.host, self.pid,
-                 time.time(), toolbox_version())).rowcount == 1
+            for key, result in results.items():
+                verb = 'INSERT OR REPLACE' if key in replace else \
+                    'INSERT OR IGNORE'
+                if db.execute(
+                        f'{verb} INTO records VALUES (?, ?, ?, ?, ?, ?, ?, '
+                        '?, ?, ?)',
+                        (key, int(result.ok), result.error,
+                         dumps(result.metrics), result.path, result.seconds,
+                         self.host, self.pid, now, version)).rowcount == 1:
+                    stored.append(key)
+        return stored
 
     def release(self, keys):
         """Give up this process's claims on `keys` (done, or not to do)."""
