@@ -27,7 +27,7 @@ import cloudpickle
 
 from systems.errors import SimulationError, restore
 from systems.simulation.routes import choice
-from systems.simulation.simulator import simulate, simulate_batch
+from systems.simulation.simulator import batch_responses, simulate
 
 __all__ = ['Task', 'Finished', 'Failed', 'MeasureFailed', 'Crashed',
            'run_task', 'Shipped', 'ship', 'run_shipped', 'portable',
@@ -126,35 +126,51 @@ def _apart(task):
 def run_task(task):
     """Simulate and measure the variants of a task; one outcome each.
 
-    Several variants are integrated together (`simulate_batch`) unless
-    the task's batch size is 1 or the path is python-control's; a batch
-    that raises an error that is no variant's result is run again one by
-    one, so that each variant gets its own outcome.
+    Several variants are integrated together (`batch_responses`, as
+    `simulate_batch`) unless the task's batch size is 1 or the path is
+    python-control's, each response measured as it comes and let go; a
+    batch that raises an error that is no variant's result is run again
+    one by one from the variant it failed on, so that each variant gets
+    its own outcome.  A variant's time is its share of the batch's
+    simulating (the numpy path integrates a batch at once), plus its
+    measuring.
     """
     apart = task.batch_size == 1 or len(task.variants) == 1 or \
         task.options.path == 'python-control'
     if apart:
         return list(_apart(task))
+    simulating, outcomes = 0.0, []
     start = time.perf_counter()
     try:
-        results = simulate_batch(
+        results = batch_responses(
             task.loop, task.timepts, task.v, task.variants,
             estimates=task.estimates, batch_size=task.batch_size,
-            return_exceptions=True, options=task.options)
+            options=task.options)
+        for result in results:
+            simulating += time.perf_counter() - start
+            outcomes.append(_outcome(task.measure, result))
+            start = time.perf_counter()
     except Exception:
-        return list(_apart(task))
-    seconds = (time.perf_counter() - start) / len(task.variants)
-    outcomes = []
-    for result in results:
-        if isinstance(result, SimulationError):
-            outcomes.append(Failed(f"{type(result).__name__}: {result}",
-                                   seconds))
-        elif isinstance(result, Exception):
-            outcomes.append(Crashed(result, ''.join(
-                traceback.format_exception(result))))
-        else:
-            outcomes.append(_measured(task.measure, result, seconds))
-    return outcomes
+        rest = task._replace(variants=task.variants[len(outcomes):])
+        return _timed(outcomes, simulating) + list(_apart(rest))
+    return _timed(outcomes, simulating)
+
+
+def _timed(outcomes, simulating):
+    """The outcomes of a batch, each with its share of `simulating`."""
+    share = simulating / max(len(outcomes), 1)
+    return [outcome._replace(seconds=share + outcome.seconds)
+            if isinstance(outcome, Finished | Failed) else outcome
+            for outcome in outcomes]
+
+
+def _outcome(measure, result):
+    """The outcome of one result of a batch, its measuring timed."""
+    if isinstance(result, SimulationError):
+        return Failed(f"{type(result).__name__}: {result}", 0.0)
+    if isinstance(result, Exception):
+        return Crashed(result, ''.join(traceback.format_exception(result)))
+    return _measured(measure, result, 0.0)
 
 
 class Shipped(NamedTuple):

@@ -107,18 +107,16 @@ class Route:
                   batch_size=None):
         """Runs of many parameter variants, each as `run` gives it.
 
-        Returns one response per variant, or the `SimulationError` of a
-        variant that failed, in place; by default the variants run one
-        after the other (`batch_size` is the numpy path's concern).
+        An iterable of one response per variant, or the `SimulationError`
+        of a variant that failed, in place; by default the variants run
+        one after the other, each when the iterator reaches it
+        (`batch_size` is the numpy path's concern).
         """
-        results = []
         for params in variants:
             try:
-                results.append(self.run(runner, run, params, method,
-                                        options))
+                yield self.run(runner, run, params, method, options)
             except SimulationError as failure:
-                results.append(failure)
-        return results
+                yield failure
 
     def __repr__(self):
         return f"<route {self.name!r} on the {self.path} path>"
