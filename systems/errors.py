@@ -283,10 +283,8 @@ class StoppedSweep(NamedTuple):
 
     Attributes
     ----------
-    finished, total : int
-        Runs finished (stored, with a store) and runs of the sweep.
-    records : list of dict
-        The finished runs' records, in the sweep's order.
+    finished, total, records
+        As `IncompleteSweepError` holds them.
     loop : str
         The loop of the run that raised.
     index : int

@@ -311,6 +311,16 @@ def test_a_key_holds_what_the_route_makes_of_the_resolution():
     assert 'resolve_extremes' not in plain.settings(False)
 
 
+def test_a_run_on_other_points_keeps_its_span_and_guard():
+    run = CheckedRun(systems.pid_loop(), T, V, None, SimulationOptions())
+    fine = run.on(*refine(T, V, 1e-3))
+    assert fine.timepts.size > T.size and fine.v.size == fine.timepts.size
+    assert fine.x0 is run.x0 and fine.steps is run.steps
+    assert fine.new_guard().budget == run.new_guard().budget
+    with pytest.raises(ValueError, match='span'):
+        run.on(T[:-1], V)
+
+
 @pytest.mark.parametrize('value', [0, -1e-3, float('inf'), float('nan'),
                                    'fine', True])
 def test_a_resolution_that_is_no_time_is_refused(value):

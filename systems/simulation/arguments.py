@@ -9,6 +9,7 @@ words, or not at all.  The checks of a loop itself (its parameters, its
 blocks) are the loops' (`systems.loops.checks`).
 """
 
+import copy
 import numbers
 
 import numpy as np
@@ -265,6 +266,28 @@ class CheckedRun:
             settings['resolve_extremes'] = 'solver steps' if reports_steps \
                 else resolution
         return settings
+
+    def on(self, timepts, v):
+        """The same run reported at other time points of the same span
+        (`systems.simulation.grids.resolved`): its initial state, bounds,
+        guard and options stand; `timepts` and `v` are checked as
+        `simulate` checks them.
+
+        Raises
+        ------
+        ValueError
+            For time points that do not span the run's (its guard and its
+            step budget are the span's).
+        """
+        timepts, v = time_and_setpoint(timepts, v)
+        if (timepts[0], timepts[-1]) != (self.timepts[0], self.timepts[-1]):
+            raise ValueError(
+                f"the time points span [{timepts[0]:g}, {timepts[-1]:g}] s, "
+                f"not the run's [{self.timepts[0]:g}, {self.timepts[-1]:g}] "
+                "s")
+        run = copy.copy(self)
+        run.timepts, run.v = timepts, v
+        return run
 
     def new_guard(self):
         """A fresh guard (`DivergenceGuard.fresh`): each attempt of the run

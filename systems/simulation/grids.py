@@ -8,7 +8,6 @@ route): the given time points, refined to a stated resolution, with the
 instants where a run restarts besides.
 """
 
-import copy
 import math
 
 import numpy as np
@@ -89,15 +88,13 @@ def resolved(run, reports_steps):
     The run itself where no resolution is asked or the route reports its
     solver's steps (`reports_steps`); else the run on its time points
     refined to the resolution, with the instants where it restarts
-    (`refine`): the same span, set-point steps and guard.
+    (`refine`; `CheckedRun.on`: the same span, set-point steps and
+    guard).
     """
     resolution = run.options.resolve_extremes
     if resolution is None or reports_steps:
         return run
     instants = restart_instants(run.loop, run.timepts[0], run.timepts[-1],
                                 run.steps)
-    timepts, v = refine(run.timepts, run.v if run.steps is None
-                        else run.steps, resolution, instants)
-    fine = copy.copy(run)
-    fine.timepts, fine.v = time_and_setpoint(timepts, v)
-    return fine
+    return run.on(*refine(run.timepts, run.v if run.steps is None
+                          else run.steps, resolution, instants))

@@ -214,9 +214,9 @@ class KernelLoop:
         (`systems.loops.signals.SLOPES_ATTRIBUTE`) where the run has them.
         """
         loop = self.loop
-        U = np.asarray(inputs, dtype=float).reshape(loop.ninputs, -1)
-        if run.slopes is not None:
-            U = _inputs_on(run.times, timepts, U, steps)
+        given = np.asarray(inputs, dtype=float).reshape(loop.ninputs, -1)
+        U = given if run.slopes is None else _inputs_on(run.times, timepts,
+                                                        given, steps)
         resp = ct.TimeResponseData(
             run.times, run.outputs, run.states, U[:, :run.times.size],
             params=params, issiso=loop.issiso(),
@@ -227,7 +227,7 @@ class KernelLoop:
             success=run.status == 'done', message=run.status)
         if run.slopes is not None:
             setattr(resp, SLOPES_ATTRIBUTE,
-                    _slopes(loop, run, timepts, inputs, steps))
+                    _slopes(loop, run, timepts, given, steps))
         return resp
 
 
@@ -261,9 +261,9 @@ def _input_slopes(times, timepts, U, steps, side='right'):
     return (np.diff(U, axis=1) / np.diff(timepts))[:, k]
 
 
-def _slopes(loop, run, timepts, inputs, steps):
-    """The `Slopes` of a run reported at its solver's steps."""
-    U = np.asarray(inputs, dtype=float).reshape(loop.ninputs, -1)
+def _slopes(loop, run, timepts, U, steps):
+    """The `Slopes` of a run reported at its solver's steps, its inputs
+    `U` (ninputs, len(timepts)) given at `timepts`."""
     left = run.left
     before = np.nextafter(left.times, -np.inf)
 
