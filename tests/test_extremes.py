@@ -252,6 +252,28 @@ def test_with_extremes_finds_a_peak_between_two_points():
     assert np.isclose(x2['x'][1], np.pi / 4)    # the cubic's top
 
 
+def test_an_interval_that_ends_at_a_jump_with_no_left_limit_is_not_searched():
+    # x = sin(pi t) on [0, 1] and [1, 2]; an input jumps at 1 s but the
+    # response holds no value before it (no left limit): the first cubic
+    # would join the two sides of the jump, so only the second interval
+    # is searched.
+    from systems.loops.signals import LeftLimits, Signals, Slopes
+    t = np.array([0.0, 1.0, 2.0])
+    x = Signals({'x': np.zeros(3)}, jumps={'v': [1.0]})
+    none = LeftLimits(np.zeros(0), {}, {})
+    slopes = Slopes({'x': np.array([np.pi, -np.pi, np.pi])}, none, none)
+    t2, _ = with_extremes(t, x, slopes, {'x'})
+    assert np.allclose(t2, [0.0, 1.0, 1.5, 2.0])
+    # With the value and slope before the jump known, both are searched,
+    # and a point just before the jump holds the value there.
+    left = LeftLimits(np.array([1.0]), {'x': np.zeros(1)},
+                      {'x': np.array([-np.pi])})
+    t3, _ = with_extremes(t, x, Slopes(slopes.slopes, left, none), {'x'})
+    assert t3.size == 6 and np.allclose(t3[[0, 1, 3, 4, 5]],
+                                        [0.0, 0.5, 1.0, 1.5, 2.0])
+    assert 1.0 - 1e-8 < t3[2] < 1.0
+
+
 def test_with_extremes_adds_a_point_at_each_edge_between_two_points():
     from systems.loops.signals import LeftLimits, Signals, Slopes
     t = np.array([0.0, 1.0, 2.0])
