@@ -102,6 +102,17 @@ def test_new_values_never_recompile():
     assert result.status == 'done' and result.times.size == timepts.size
 
 
+def test_a_continuous_loop_compiles_nothing_for_samples():
+    # No sampled block: the sample callback's branch is pruned, so its
+    # module compiles neither `discrete` nor `signals` (a second body as
+    # large as the right-hand side's: 2.4 s of a cold compile of 9 s).
+    module = compiled.compile_kernels(systems.adaptive_loop()).module
+    assert module.NS == 0
+    run(systems.adaptive_loop())
+    assert module.discrete.signatures == []
+    assert module.signals.signatures == []
+
+
 def test_a_matrix_gain_is_nine_parameters_of_the_same_kernel():
     loop = systems.adaptive_loop(monitor=False)
     matrix = np.array([[2.0, 0.3, 0.0], [0.3, 1.0, 0.1], [0.0, 0.1, 3.0]])

@@ -124,6 +124,8 @@ def discrete_lines(plan, order, names):
     (`systems.simulation.diagram.sampling`), `names` the signals as
     ``s[k]`` of the signal array ``s`` that ``signals`` fills.
     """
+    if not order:       # a continuous loop: no sample instant, and no
+        return ['pass']  # `signals` to compile (a second body as large)
     parts = [_Parts(plan, sampled, names) for sampled in order]
     lines = ['fresh = False']
     for j, part in enumerate(parts):

@@ -76,10 +76,14 @@ _DISCRETE = types.intc(types.float64, types.voidptr, types.voidptr,
 
 @cfunc(_DISCRETE, cache={cache}, error_model='numpy')
 def discrete_callback(t, x, data, due):
-    nT = np.int64(carray(data, runtime.HEADER, np.float64)[2])
-    buffer = carray(data, runtime.HEADER + NP + (NU + 1) * nT, np.float64)
-    discrete(t, carray(x, N, np.float64), buffer,
-             carray(due, max(NS, 1), np.uint8))
+    # NS is a constant: numba prunes the branch of a loop without sampled
+    # blocks, and compiles no `discrete` for it.
+    if NS > 0:
+        nT = np.int64(carray(data, runtime.HEADER, np.float64)[2])
+        buffer = carray(data, runtime.HEADER + NP + (NU + 1) * nT,
+                        np.float64)
+        discrete(t, carray(x, N, np.float64), buffer,
+                 carray(due, max(NS, 1), np.uint8))
     return 0
 
 
