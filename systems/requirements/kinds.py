@@ -3,8 +3,10 @@
 
 A new kind is one class here: a `Requirement` (`systems.requirements.
 stl`) with its ``name``, ``unit``, `~Requirement.signals` and
-`~Requirement.trace`; a kind over each set-point move is a
-`MoveRequirement` with its `~MoveRequirement.on_move`.
+`~Requirement.trace` (and `~Requirement.edges` where its margin reads a
+window that opens or closes between time points); a kind over each
+set-point move is a `MoveRequirement` with its
+`~MoveRequirement.on_move`.
 
 A requirement's `~Requirement.margin` is its robustness in the sense of
 signal temporal logic (STL), in its own physical unit: positive where it
