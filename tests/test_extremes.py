@@ -23,7 +23,14 @@ import pytest
 import blocks
 import systems
 from systems.loops.signals import slopes_of
-from systems.requirements import always, below, eventually, peak, within
+from systems.requirements import (
+    above,
+    always,
+    below,
+    eventually,
+    peak,
+    within,
+)
 from systems.requirements.drive import drive_requirements
 from systems.requirements.extremes import critical_points, with_extremes
 from systems.requirements.kinds import Margins
@@ -272,6 +279,51 @@ def test_an_interval_that_ends_at_a_jump_with_no_left_limit_is_not_searched():
     assert t3.size == 6 and np.allclose(t3[[0, 1, 3, 4, 5]],
                                         [0.0, 0.5, 1.0, 1.5, 2.0])
     assert 1.0 - 1e-8 < t3[2] < 1.0
+
+
+def test_the_kinds_say_whether_their_margin_is_found_at_the_peaks():
+    from systems.requirements import Requirement, both, either
+    from systems.requirements.drive import drive_requirements
+    theta = within('theta', 0.01, of=1.0)
+    declared = {**drive_requirements(), 'peak': peak('i', 10.0),
+                'always both': always(both(below('i', 10.0),
+                                           above('i', -10.0))),
+                'eventually either': eventually(either(below('i', 1.0),
+                                                       above('i', 5.0)))}
+    assert all(r.found_at_peaks() for r in declared.values())
+    # Where a signal crosses a level (the closest approach to 1 rad, the
+    # least of two margins that cross), or nothing is declared: not.
+    class Mine(Requirement):
+        pass
+
+    for requirement in (eventually(theta),
+                        always(either(below('theta', 1.0),
+                                      above('theta', 1.2))),
+                        always(eventually(theta), 0.0, 1.0), Mine()):
+        assert not requirement.found_at_peaks(), requirement
+
+
+def test_a_margin_not_found_at_the_peaks_reads_the_cubics_at_the_resolution():
+    # The closest approach of the angle to 1 rad, as it passes on the way
+    # to 2.5 rad: between two steps.  Read on the cubics at 0.5 ms it is
+    # within a 0.5 ms grid's own error of the 0.05 ms grid's margin (the
+    # angle's speed times half the spacing), below it as a sampled
+    # maximum is.
+    loop = systems.adaptive_loop(monitor=False)
+    needs_cvode(loop)
+    requirement = eventually(within('theta', 0.01, of=1.0))
+    resp = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION)
+    assert slopes_of(resp).resolution == RESOLUTION
+    fine, v = refine(T, V, 0.05e-3, restarts([loop], T, V))
+    dense = systems.simulate(loop, fine, v)
+    speed = np.max(np.abs(dense.outputs['omega']))
+    missed = requirement.margin(dense) - requirement.margin(resp)
+    assert -SOLVER['rad'] <= missed <= speed * RESOLUTION / 2
+    # The steps alone would miss more than that here.
+    t, signals = systems.loops.signals.signals_of(resp)
+    t2, at_steps = with_extremes(t, signals, slopes_of(resp), {'theta'})
+    assert requirement.margin(dense) - requirement.margin_of(
+        t2, at_steps) > missed
 
 
 def test_with_extremes_adds_a_point_at_each_edge_between_two_points():

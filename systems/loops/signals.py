@@ -58,11 +58,16 @@ class Slopes(NamedTuple):
         The signals' slopes just before each time point where an input
         given as samples turns (its ramp changes slope; the values are
         those at the point).
+    resolution : float or None
+        The run's ``resolve_extremes`` [s]: the spacing at which a
+        requirement whose margin is not found at the peaks alone reads
+        the signals' cubics (`systems.requirements.extremes`).
     """
 
     slopes: dict
     left: LeftLimits
     kinks: LeftLimits
+    resolution: float = None
 
 
 def slopes_of(resp):

@@ -26,7 +26,10 @@ set-point moves on), the margin sees it.  Where a requirement's window
 opens or closes between two points (`settles` half a second after a
 move, `always` from 1.2 s on: `Requirement.edges`), a point is added
 there too: the margin then reads the signals where the window does,
-whatever the spacing of the time points.
+whatever the spacing of the time points.  A requirement whose margin is
+not found at the peaks (`Requirement.found_at_peaks`: the closest
+approach to a level, the least of `either` of two predicates) gets the
+cubics at the run's resolution besides (``resolve_extremes``).
 """
 
 import itertools
@@ -53,14 +56,19 @@ def resolved_signals(resp, reads, requirements=()):
     the peaks between its solver's steps of the signals `reads` names
     and the edges of the windows of `requirements`
     (`systems.requirements.Requirement.edges`), where the response has
-    the signals' slopes (`with_extremes`)."""
+    the signals' slopes (`with_extremes`); where one of the
+    `requirements` is not found at the peaks alone
+    (`Requirement.found_at_peaks`), also on the signals' cubics at the
+    run's resolution (``resolve_extremes``)."""
     t, signals = signals_of(resp)
     slopes = slopes_of(resp)
     if slopes is None:
         return t, signals
     edges = np.concatenate([np.zeros(0), *(r.edges(t, signals)
                                            for r in requirements)])
-    return with_extremes(t, signals, slopes, reads, edges)
+    spacing = None if all(r.found_at_peaks() for r in requirements) \
+        else slopes.resolution
+    return with_extremes(t, signals, slopes, reads, edges, spacing)
 
 
 def critical_points(p0, m0, p1, m1):
@@ -117,7 +125,7 @@ def _hermite(p0, m0, p1, m1, s):
     return np.where((p0 == p1) & (m0 == 0) & (m1 == 0), p0, value)
 
 
-def with_extremes(t, signals, slopes, reads, edges=()):
+def with_extremes(t, signals, slopes, reads, edges=(), spacing=None):
     """`t` and `signals` with the instants where the signals peak between
     consecutive points.
 
@@ -137,6 +145,9 @@ def with_extremes(t, signals, slopes, reads, edges=()):
     edges : array_like, optional
         Instants [s] where the signals' values count besides (the edges
         of the requirements' windows): each between two points gets one.
+    spacing : float, optional
+        Points on the cubics besides, evenly in each interval, so that
+        none is longer than this [s] (None: none).
 
     Returns
     -------
@@ -180,7 +191,8 @@ def with_extremes(t, signals, slopes, reads, edges=()):
              for part in ends_of]
     found = [critical_points(*atoms) if moving else (np.zeros(0, int),
                                                        np.zeros(0)),
-             _before_restarts(t, h, ends[0]), _at_edges(t, h, edges)]
+             _before_restarts(t, h, ends[0]), _at_edges(t, h, edges),
+             _filling(h, spacing)]
     interval = np.concatenate([which for which, _ in found])
     s = np.concatenate([fraction for _, fraction in found])
     if not s.size:
@@ -211,6 +223,18 @@ def _before_restarts(t, h, ends):
     offset = BEFORE * np.maximum(1.0, np.abs(t[ends + 1]))
     room = h[ends] > 2 * offset
     return ends[room], 1 - offset[room] / h[ends][room]
+
+
+def _filling(h, spacing):
+    """The intervals and positions of the points that make no interval
+    (lengths `h`) longer than `spacing` (None: none)."""
+    if spacing is None:
+        return np.zeros(0, int), np.zeros(0)
+    parts = np.maximum(1, np.ceil(h / spacing * (1 - 1e-12)).astype(int))
+    interval = np.repeat(np.arange(h.size), parts - 1)
+    first = np.repeat(np.cumsum(parts - 1) - (parts - 1), parts - 1)
+    k = np.arange(interval.size) - first + 1        # 1 .. parts - 1
+    return interval, k / parts[interval]
 
 
 def _at_edges(t, h, edges):

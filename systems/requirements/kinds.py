@@ -4,7 +4,10 @@
 A new kind is one class here: a `Requirement` (`systems.requirements.
 stl`) with its ``name``, ``unit``, `~Requirement.signals` and
 `~Requirement.trace` (and `~Requirement.edges` where its margin reads a
-window that opens or closes between time points); a kind over each
+window that opens or closes between time points,
+`~Requirement.found_at_peaks` where its margin is found at the signals'
+peaks alone: undeclared, the margin reads the cubics at the run's
+resolution besides); a kind over each
 set-point move is a `MoveRequirement` with its
 `~MoveRequirement.on_move`.
 
@@ -126,6 +129,11 @@ class MoveRequirement(Requirement):
 
     def with_limit(self, limit):
         return replace(self, limit=check_number(limit))
+
+    def found_at_peaks(self, extreme=None):
+        """Its robustness is the least of a distance's margin from each
+        point on: at the distance's peaks (not its greatest)."""
+        return extreme != 'max'
 
     def edges(self, t, signals):
         """Where each move's check starts: `after` seconds after it."""

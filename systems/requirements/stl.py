@@ -81,6 +81,29 @@ class Requirement:
         t, signals = resolved_signals(resp, self.signals(), [self])
         return self.margin_of(t, signals)
 
+    def found_at_peaks(self, extreme=None):
+        """Whether its margin is found at the signals' peaks and its
+        windows' edges alone.
+
+        Declared by each kind; where nothing is declared (a kind of
+        one's own), False, the conservative answer.  A response reported
+        at its solver's steps is then read also on the signals' cubics at
+        the spacing the run was asked with (``resolve_extremes``), as a
+        grid of that spacing would be: a margin that turns where a signal
+        crosses a level between two steps (``eventually(within(theta,
+        0.01, of=1.0))``, the least of ``either`` two predicates) is seen
+        at least as finely as on the grid.
+
+        Parameters
+        ----------
+        extreme : {None, 'min', 'max'}, optional
+            None: the margin itself (the robustness at the first point);
+            'min' or 'max': the least or the greatest of its robustness
+            over a window (what an enclosing `always` or `eventually`
+            takes).
+        """
+        return False
+
     def edges(self, t, signals):
         """The instants where the windows of its margin open or close.
 
@@ -138,6 +161,9 @@ class OnFormula(Requirement):
     def edges(self, t, signals):
         return self.formula.edges(t, signals)
 
+    def found_at_peaks(self, extreme=None):
+        return self.formula.found_at_peaks(extreme)
+
     @property
     def limit_slope(self):
         return self.formula.limit_slope
@@ -188,6 +214,11 @@ class Predicate(Requirement):
     def with_limit(self, limit):
         return replace(self, limit=check_number(limit))
 
+    def found_at_peaks(self, extreme=None):
+        """Linear in ``x``: its least and greatest margins are at the peaks
+        of ``x`` (`Within` says otherwise for its greatest)."""
+        return True
+
     def margins(self, x):
         """The margin at each point of ``x = signal - of``."""
         raise NotImplementedError
@@ -218,6 +249,11 @@ class Within(Predicate):
 
     symbol = '|{x}| <= '
     limit_slope = 1
+
+    def found_at_peaks(self, extreme=None):
+        """Its least margin is at a peak of ``x``, its greatest where
+        ``x`` crosses zero (between two steps, as a rule)."""
+        return extreme != 'max'
 
     def margins(self, x):
         return self.limit - np.abs(x)
@@ -285,13 +321,19 @@ class Temporal(OnFormula):
     start: float
     end: float
 
-    word = reduce = empty = None
+    word = reduce = empty = extreme = None
 
     @property
     def name(self):
         window = '' if (self.start, self.end) == (0.0, math.inf) else \
             f'[{self.start:g}, {self.end:g}]'
         return f'{self.word}{window}({self.formula.name})'
+
+    def found_at_peaks(self, extreme=None):
+        """At the first point, where its formula's `extreme` over the
+        window is; nested in another window, not declared (its edges
+        there are not the first point's)."""
+        return extreme is None and self.formula.found_at_peaks(self.extreme)
 
     def edges(self, t, signals):
         """Its window's edges at the first point, and its formula's."""
@@ -317,6 +359,7 @@ class Always(Temporal):
     there (``+inf`` for an empty window)."""
 
     word, reduce, empty = 'always', np.minimum, np.inf
+    extreme = 'min'
 
 
 class Eventually(Temporal):
@@ -324,6 +367,7 @@ class Eventually(Temporal):
     there (``-inf`` for an empty window)."""
 
     word, reduce, empty = 'eventually', np.maximum, -np.inf
+    extreme = 'max'
 
 
 def _window(start, end):
@@ -355,9 +399,19 @@ class Combination(Requirement):
 
     word = reduce = None
 
+    #: The extreme of its formulas it takes point by point ('min', 'max').
+    extreme = None
+
     @property
     def name(self):
         return '(' + self.word.join(f.name for f in self.formulas) + ')'
+
+    def found_at_peaks(self, extreme=None):
+        """Over a window, the same extreme of its point-by-point extreme
+        is the extreme of its formulas' own; the other one (the least of
+        `either`) is where two of them cross, not at a peak."""
+        return extreme in (None, self.extreme) and all(
+            f.found_at_peaks(extreme) for f in self.formulas)
 
     @property
     def unit(self):
@@ -380,12 +434,14 @@ class Both(Combination):
     """All formulas hold: the least of their margins."""
 
     word, reduce = ' and ', np.minimum
+    extreme = 'min'
 
 
 class Either(Combination):
     """One formula holds: the largest of their margins."""
 
     word, reduce = ' or ', np.maximum
+    extreme = 'max'
 
 
 def _combination(formulas, kind):

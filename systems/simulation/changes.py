@@ -239,4 +239,5 @@ def _joined_slopes(first, second, joined):
         chained(before.kinks.values, after.kinks.values),
         chained(before.kinks.slopes, after.kinks.slopes))
     return Slopes({name: joined(before.slopes[name], after.slopes[name])
-                   for name in before.slopes}, left, kinks)
+                   for name in before.slopes}, left, kinks,
+                  before.resolution)

@@ -204,14 +204,16 @@ class KernelLoop:
                    info.jacobians, int(buffer[runtime.NOT_FINITE]), message,
                    slopes, left, kinks)
 
-    def response(self, run, inputs, params, timepts=None, steps=None):
+    def response(self, run, inputs, params, timepts=None, steps=None,
+                 resolution=None):
         """The `TimeResponseData` of a run, as python-control labels it.
 
         `inputs` are given at `timepts` (the run's own times where None);
         a run reported at other times (its solver's steps merged in) gets
         them as the run read them: `steps` (a `Steps`) at their levels,
         else linearly interpolated; with the signals' slopes
-        (`systems.loops.signals.SLOPES_ATTRIBUTE`) where the run has them.
+        (`systems.loops.signals.SLOPES_ATTRIBUTE`) where the run has them,
+        and the `resolution` it was asked with (``resolve_extremes``).
         """
         loop = self.loop
         given = np.asarray(inputs, dtype=float).reshape(loop.ninputs, -1)
@@ -227,7 +229,8 @@ class KernelLoop:
             success=run.status == 'done', message=run.status)
         if run.slopes is not None:
             setattr(resp, SLOPES_ATTRIBUTE,
-                    _slopes(loop, run, timepts, given, steps))
+                    _slopes(loop, run, timepts, given, steps)._replace(
+                        resolution=resolution))
         return resp
 
 

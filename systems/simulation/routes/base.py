@@ -236,7 +236,7 @@ class CompiledRoute(Route):
                     "block's own error there)")
             raise solver_failure(kernel_loop.loop, message)
         return kernel_loop.response(result, run.v, params, run.timepts,
-                                    run.steps)
+                                    run.steps, run.options.resolve_extremes)
 
     def failure(self, run):
         """What went wrong in a `Run` that is not done, in words."""
