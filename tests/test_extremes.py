@@ -296,7 +296,7 @@ def test_the_kinds_say_whether_their_margin_is_found_at_the_peaks():
     class Mine(Requirement):
         pass
 
-    for requirement in (eventually(theta),
+    for requirement in (eventually(theta), always(within('i', 1.0, of='u')),
                         always(either(below('theta', 1.0),
                                       above('theta', 1.2))),
                         always(eventually(theta), 0.0, 1.0), Mine()):

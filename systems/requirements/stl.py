@@ -216,8 +216,11 @@ class Predicate(Requirement):
 
     def found_at_peaks(self, extreme=None):
         """Linear in ``x``: its least and greatest margins are at the peaks
-        of ``x`` (`Within` says otherwise for its greatest)."""
-        return True
+        of ``x`` (`Within` says otherwise for its greatest), which are
+        searched where ``x`` is a signal or the difference of two in one
+        unit (`systems.requirements.extremes`)."""
+        return not isinstance(self.of, str) or \
+            unit_of(self.of) == unit_of(self.signal)
 
     def margins(self, x):
         """The margin at each point of ``x = signal - of``."""
@@ -253,7 +256,7 @@ class Within(Predicate):
     def found_at_peaks(self, extreme=None):
         """Its least margin is at a peak of ``x``, its greatest where
         ``x`` crosses zero (between two steps, as a rule)."""
-        return extreme != 'max'
+        return extreme != 'max' and super().found_at_peaks(extreme)
 
     def margins(self, x):
         return self.limit - np.abs(x)
