@@ -14,6 +14,8 @@ arrays, refuses such a kernel before any step
 (`systems.errors.ScalarKernelError`, naming the block and the call).
 """
 
+import dis
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
@@ -156,6 +158,18 @@ def entries(signals):
     return signals.tolist() if getattr(signals, 'ndim', 2) == 1 else signals
 
 
+@functools.cache
+def _reads_first_argument(code):
+    """Whether code reads its first positional argument (None, no code:
+    taken to)."""
+    if code is None or code.co_argcount == 0:
+        return True
+    name = code.co_varnames[0]
+    return name in code.co_cellvars or any(
+        instruction.argval == name and instruction.opname.startswith('LOAD')
+        for instruction in dis.get_instructions(code))
+
+
 @dataclass(frozen=True)
 class Expansion:
     """A parameter that a kernel receives as several scalar arguments.
@@ -259,6 +273,22 @@ class Kernel:
             raise ValueError(f"expansions of parameters the kernel does not "
                              f"take: {sorted(unknown)}")
         check_kernel(self)
+
+    def reads_time(self):
+        """Whether one of its functions reads its time argument ``t``.
+
+        A kernel that does can move its outputs in time with no state to
+        feel it (a pulse of its own), which a solver's steps may step
+        over: `systems.simulate`'s ``resolve_extremes`` then reports such
+        a loop on a grid of that resolution besides its steps.  Read from
+        each function's code, on the safe side: a function that passes
+        ``t`` on (to a helper, say), takes it among ``*args``, or has no
+        Python code to read, counts as reading it.
+        """
+        return any(_reads_first_argument(getattr(function, '__code__', None))
+                   for function in (self.update, self.output,
+                                    self.output_and_update)
+                   if function is not None)
 
     @property
     def argument_params(self):

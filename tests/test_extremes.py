@@ -33,7 +33,7 @@ from systems.requirements import (
 )
 from systems.requirements.drive import drive_requirements
 from systems.requirements.extremes import critical_points, with_extremes
-from systems.requirements.kinds import Margins
+from systems.requirements.kinds import Margins, MoveRequirement
 from systems.requirements.verification import margin_grid, restarts
 from systems.simulation.arguments import CheckedRun
 from systems.simulation.grids import RESOLUTION, refine
@@ -167,26 +167,70 @@ def test_the_steps_margins_do_not_depend_on_the_spacing_of_the_points(
                 (requirement, margin, first[requirement])
 
 
-def test_a_pulse_in_time_that_the_solver_steps_over_needs_max_step():
-    # The limit of margins at the solver's steps, documented: a block's
-    # output that is a 1 ms pulse in time of its own (a hat in the current
-    # command, at 1.0025 s, in a calm stretch of the run) is felt by no
-    # state the solver resolves until a step lands on it, and CVODE's
-    # steps there are longer than the pulse: the run and its margin miss
-    # it.  A largest step (max_step) shorter than the pulse makes the
-    # solver step through it, and the margin sees it.
+def test_a_pulse_in_time_of_a_blocks_own_is_seen_on_the_grid_besides():
+    # A block's output that is a 1 ms pulse in time of its own (a hat in
+    # the current command, at 1.0025 s, in a calm stretch of the run) is
+    # felt by no state the solver resolves, and CVODE's steps there are
+    # longer than the pulse: at the steps alone the margin misses it.
+    # The block's kernel reads its time, so the run is reported on the
+    # grid of the resolution besides its steps, and the margin sees it.
+    from systems.simulation.grids import steps_suffice
     from tests.test_verify import spiking_loop
     loop = spiking_loop()
     needs_cvode(loop)
+    assert not steps_suffice(loop, True)
+    assert steps_suffice(systems.adaptive_loop(), True)
     requirement = peak('i_ref', 20.0)
-    missed = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION)
-    assert requirement.margin(missed) > 0
-    stepped = np.diff(missed.time[(missed.time > 0.99) &
-                                  (missed.time < 1.02)])
-    assert stepped.max() > 1e-3          # steps longer than the pulse
+    resp = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION)
+    assert requirement.margin(resp) < -5
+    assert slopes_of(resp) is not None          # the steps, and the grid
+    assert np.max(np.diff(resp.time)) <= RESOLUTION * (1 + 1e-9)
+    # At the steps alone (the solver's own output points): missed.
+    t, signals = systems.loops.signals.signals_of(resp)
+    steps = np.isin(t, T) | ~np.isin(t, refine(T, V, RESOLUTION)[0])
+    assert np.max(np.diff(t[steps])[(t[steps][1:] > 0.99) &
+                                    (t[steps][1:] < 1.02)]) > 1e-3
+    assert requirement.margin_of(
+        t[steps], {name: value[steps] for name, value in signals.items()}) > 0
+    # A largest step (max_step) shorter than the pulse makes the solver
+    # step through it.
     seen = systems.simulate(loop, T, V, resolve_extremes=RESOLUTION,
                             solve_ivp_kwargs={'max_step': 0.25e-3})
     assert requirement.margin(seen) < -5
+
+
+def test_a_kernel_reads_its_time_or_is_taken_to():
+    def constant(t, x, k):
+        return (k * x,)
+
+    def pulse(t, x, k):
+        return (k * x * (t > 1.0),)
+
+    def passes(t, x, k):
+        return pulse(t, x, k)
+
+    def rest(*arguments):
+        return (arguments[1],)
+
+    def kernel(output):
+        return blocks.Kernel(params=('k',), output=output, update=constant)
+
+    assert not kernel(constant).reads_time()
+    for output in (pulse, passes, rest):
+        assert kernel(output).reads_time(), output.__name__
+
+
+def test_a_loop_whose_kernel_reads_time_keys_its_resolution():
+    # Reported on the grid besides its steps, its result depends on the
+    # resolution: its record's key holds it (sweep keys its runs so).
+    from systems.simulation.grids import steps_suffice
+    from tests.test_verify import spiking_loop
+    options = SimulationOptions(resolve_extremes=RESOLUTION)
+    for loop, held in ((spiking_loop(), RESOLUTION),
+                       (systems.pid_loop(), ['solver steps', RESOLUTION])):
+        run = CheckedRun(loop, T, V, None, options)
+        assert run.settings(steps_suffice(loop, True))[
+            'resolve_extremes'] == held
 
 
 @pytest.mark.parametrize('name', LOOPS)
@@ -233,6 +277,32 @@ def test_a_set_point_given_as_samples_turns_at_the_ends_of_its_ramps():
     assert turns.size == 2 * (V.jumps(T[0], T[-1]).size)    # two a ramp
     assert_grids_converge_to_the_steps(grids_against_steps(
         loop, REQUIREMENTS, setpoint=samples))
+
+
+def test_the_slopes_just_before_a_restart_are_those_before_it():
+    # A 1 ms sampled encoder restarts the run every millisecond; where a
+    # restart falls where the set-point's ramp (given as samples) starts
+    # or ends, the slope of yr_ddot (which v drives directly) just before
+    # it is the one before the turn: the difference quotient of the value
+    # 1 us earlier.
+    import control as ct
+    encoder = blocks.sampled(ct.ss([], [], [], [[1]], inputs=['theta'],
+                                   outputs=['theta_meas'], name='encoder'),
+                             1e-3)
+    loop = systems.pid_loop(sensor=encoder)
+    needs_cvode(loop)
+    samples = np.asarray(V)
+    left = slopes_of(systems.simulate(loop, T, samples,
+                                      resolve_extremes=RESOLUTION)).left
+    for instant in (2.995, 3.0, 3.005):
+        j = np.argmin(np.abs(left.time - instant))
+        earlier = left.time[j] - 1e-6
+        probe = np.union1d(T, [earlier])
+        before = systems.simulate(loop, probe, np.interp(probe, T, samples))
+        value = before.outputs['yr_ddot'][np.searchsorted(probe, earlier)]
+        quotient = (left.values['yr_ddot'][j] - value) / 1e-6
+        assert left.slopes['yr_ddot'][j] == pytest.approx(
+            quotient, rel=1e-4, abs=1e-3), instant
 
 
 def test_hermite_critical_points():
@@ -296,10 +366,17 @@ def test_the_kinds_say_whether_their_margin_is_found_at_the_peaks():
     class Mine(Requirement):
         pass
 
+    class MyMove(MoveRequirement):
+        name = 'mine'
+
+        def on_move(self, t, signals, k, move, span):
+            return self.limit - np.abs(signals['theta'][span]) ** 0.5
+
     for requirement in (eventually(theta), always(within('i', 1.0, of='u')),
                         always(either(below('theta', 1.0),
                                       above('theta', 1.2))),
-                        always(eventually(theta), 0.0, 1.0), Mine()):
+                        always(eventually(theta), 0.0, 1.0), Mine(),
+                        MyMove(1.0)):
         assert not requirement.found_at_peaks(), requirement
 
 
@@ -374,13 +451,17 @@ def test_a_key_holds_what_the_route_makes_of_the_resolution():
     other = CheckedRun(loop, T, V, None,
                        SimulationOptions(resolve_extremes=2 * RESOLUTION))
     plain = CheckedRun(loop, T, V, None, SimulationOptions())
-    # At the solver's steps the resolution decides nothing ...
+    # At the solver's steps the resolution is still the spacing at which
+    # a margin not found at the peaks reads the cubics (at 0.5 ms and 2
+    # ms, 0.00982 and 0.00947 for the closest approach of the angle to
+    # 1 rad): the key holds it, and the steps ...
     fingerprint = loop_fingerprint(loop)
-    assert run_keys(fingerprint, run.settings(True), [{}]) == \
-        run_keys(fingerprint, other.settings(True), [{}]) != \
-        run_keys(fingerprint, run.settings(False), [{}])
-    assert run.settings(True)['resolve_extremes'] == 'solver steps'
-    # ... on a grid it does; without it, the key is as before.
+    keys = {run_keys(fingerprint, each.settings(steps), [{}])[0]
+            for each in (run, other) for steps in (True, False)}
+    assert len(keys) == 4
+    assert run.settings(True)['resolve_extremes'] == ['solver steps',
+                                                      RESOLUTION]
+    # ... on a grid the resolution; without it, the key is as before.
     assert run.settings(False)['resolve_extremes'] == RESOLUTION
     assert 'resolve_extremes' not in plain.settings(False)
 
@@ -414,6 +495,22 @@ def test_verify_takes_its_resolution_once():
                                        RESOLUTION, SimulationOptions(),
                                        'verify')
     assert timepts is T and resolved.resolve_extremes == RESOLUTION
+
+
+def test_a_change_at_a_jump_keeps_the_value_before_it():
+    # A change that comes at a set-point's jump (a restart of the first
+    # run already): the left limit there is the value before the jump,
+    # and a change of nothing gives the run's own margins.
+    loop = systems.pid_loop()
+    needs_cvode(loop)
+    measure = Margins(tuple(REQUIREMENTS.items()))
+    alone = measure(systems.simulate(loop, T, V,
+                                     resolve_extremes=RESOLUTION))
+    changed = measure(systems.simulate_with_change(
+        loop, T, V, 3.0, {}, resolve_extremes=RESOLUTION))
+    for name, margin in alone.items():
+        unit = REQUIREMENTS[name].unit
+        assert abs(changed[name] - margin) <= SOLVER[unit] + 1e-6, name
 
 
 def test_a_change_during_the_run_is_a_restart_of_the_steps():

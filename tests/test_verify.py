@@ -57,13 +57,11 @@ def test_a_1ms_spike_between_the_5ms_samples_is_seen():
     assert coarse > 0
     # ... as verify sees it, it is seen: the hat's top, 30 A on top of
     # the P command, violates the 20 A limit.  (The hat is the block's
-    # own pulse in time, which no state feels until a step lands on it:
-    # a largest step shorter than the hat makes the solver step through
-    # it, where it reports its steps; tests/test_extremes.py shows what
-    # happens without.  Elsewhere verify's 0.5 ms grid sees it.)
+    # own pulse in time, which no state feels: its kernel reads its time,
+    # so verify reports the run on its 0.5 ms grid, besides the solver's
+    # steps where it reports them; tests/test_extremes.py.)
     report = systems.verify({'spiky': loop}, [{}], T, V,
-                            {'spike': requirement},
-                            solve_ivp_kwargs={'max_step': 0.25e-3})
+                            {'spike': requirement})
     assert RESOLUTION == 0.5e-3 and report.resolution == RESOLUTION
     margin = report.check('spiky', 0, 'spike').margin
     assert margin < -5 and not report.passed

@@ -37,6 +37,7 @@ import itertools
 import numpy as np
 
 from systems.loops.signals import Signals, signals_of, slopes_of, unit_of
+from systems.simulation.grids import divisions
 
 __all__ = ['with_extremes', 'critical_points', 'resolved_signals']
 
@@ -230,7 +231,7 @@ def _filling(h, spacing):
     (lengths `h`) longer than `spacing` (None: none)."""
     if spacing is None:
         return np.zeros(0, int), np.zeros(0)
-    parts = np.maximum(1, np.ceil(h / spacing * (1 - 1e-12)).astype(int))
+    parts = divisions(h, spacing)
     interval = np.repeat(np.arange(h.size), parts - 1)
     first = np.repeat(np.cumsum(parts - 1) - (parts - 1), parts - 1)
     k = np.arange(interval.size) - first + 1        # 1 .. parts - 1

@@ -130,11 +130,6 @@ class MoveRequirement(Requirement):
     def with_limit(self, limit):
         return replace(self, limit=check_number(limit))
 
-    def found_at_peaks(self, extreme=None):
-        """Its robustness is the least of a distance's margin from each
-        point on: at the distance's peaks (not its greatest)."""
-        return extreme != 'max'
-
     def edges(self, t, signals):
         """Where each move's check starts: `after` seconds after it."""
         if self.after == 0:
@@ -172,7 +167,17 @@ class MoveRequirement(Requirement):
         return np.where(gate, self.limit - distance, np.inf)
 
 
-class Tracks(MoveRequirement):
+class _FoundAtPeaks:
+    """The drive's move kinds: the least from each point on of a margin
+    linear in a signal or in a same-unit difference's size, found at its
+    peaks (not its greatest).  A `MoveRequirement` of one's own declares
+    its own (undeclared: not found at the peaks)."""
+
+    def found_at_peaks(self, extreme=None):
+        return extreme != 'max'
+
+
+class Tracks(_FoundAtPeaks, MoveRequirement):
     """``|theta - yr| <= limit`` [rad] from `after` [s] after each move."""
 
     reads = frozenset({'yr'})
@@ -187,7 +192,7 @@ class Tracks(MoveRequirement):
                                     - signals['yr'][span]), k, move, span)
 
 
-class Settles(MoveRequirement):
+class Settles(_FoundAtPeaks, MoveRequirement):
     """``|theta - v| <= limit`` [rad] from `after` [s] after each move."""
 
     @property
@@ -199,7 +204,7 @@ class Settles(MoveRequirement):
                                     - signals['v'][span]), k, move, span)
 
 
-class Overshoot(MoveRequirement):
+class Overshoot(_FoundAtPeaks, MoveRequirement):
     """The overshoot of each move past its target at most `limit` [%]."""
 
     unit = '%'

@@ -17,10 +17,10 @@ Where margins are evaluated (`margin_grid`; simulate's
   5 ms samples of the paper's scenario is seen with no grid, as a 0.05 ms
   grid sees it (`tests/test_extremes.py`: every grid's margin is at
   least the steps' margin and approaches it as the grid is refined).
-  What the solver does not resolve, the margins do not see either: a
-  block's own pulse in time, shorter than the steps the solver takes
-  there, is felt by no state (``max_step`` makes the solver step through
-  it);
+  A block's own pulse in time, shorter than the steps the solver takes
+  there, is felt by no state: a loop with a kernel that reads its time
+  (`blocks.Kernel.reads_time`) is reported on the grid of the other
+  routes besides its steps (`systems.simulation.grids.steps_suffice`);
 * on the other routes, at the given time points refined so that no two
   consecutive points are more than `resolution` apart (`refine`; 0.5 ms
   by default, half the nominal current loop's 1 ms time constant), with

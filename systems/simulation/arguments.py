@@ -250,9 +250,11 @@ class CheckedRun:
         Resolved values (the initial state, the bounds given, the step
         budget the stall rule applies, the solver's options with their
         defaults), so that two ways of asking for the same run have one
-        key; ``resolve_extremes`` where given, as the run's route
-        (`reports_steps` or not) applies it: a route that reports its
-        solver's steps takes no resolution.
+        key; ``resolve_extremes`` where given, as the run applies it:
+        at its solver's steps where they suffice (`reports_steps`:
+        `systems.simulation.grids.steps_suffice`), with the resolution
+        still (the spacing at which a margin not found at the peaks reads
+        the cubics), else the resolution of the grid.
         """
         steps = None if self.steps is None else [
             self.steps.times, self.steps.levels]
@@ -263,8 +265,8 @@ class CheckedRun:
                     'solve_ivp_kwargs': self.kwargs}
         resolution = self.options.resolve_extremes
         if resolution is not None:
-            settings['resolve_extremes'] = 'solver steps' if reports_steps \
-                else resolution
+            settings['resolve_extremes'] = ['solver steps', resolution] \
+                if reports_steps else resolution
         return settings
 
     def on(self, timepts, v):

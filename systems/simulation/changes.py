@@ -230,10 +230,21 @@ def _joined_slopes(first, second, joined):
         return {name: np.concatenate([part[name] for part in parts])
                 for name in parts[0]}
 
-    left = LeftLimits(
-        np.concatenate([before.left.time, instant[-1:], after.left.time]),
-        chained(before.left.values, last(values), after.left.values),
-        chained(before.left.slopes, last(before.slopes), after.left.slopes))
+    if before.left.time.size and before.left.time[-1] == instant[-1]:
+        # The change comes at one of the first run's restarts (a sample,
+        # a jump): its left limit there is the value before it, where the
+        # first run's last point is the value after.
+        left = LeftLimits(
+            np.concatenate([before.left.time, after.left.time]),
+            chained(before.left.values, after.left.values),
+            chained(before.left.slopes, after.left.slopes))
+    else:
+        left = LeftLimits(
+            np.concatenate([before.left.time, instant[-1:],
+                            after.left.time]),
+            chained(before.left.values, last(values), after.left.values),
+            chained(before.left.slopes, last(before.slopes),
+                    after.left.slopes))
     kinks = LeftLimits(
         np.concatenate([before.kinks.time, after.kinks.time]),
         chained(before.kinks.values, after.kinks.values),

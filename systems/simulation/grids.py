@@ -12,11 +12,13 @@ import math
 
 import numpy as np
 
+import blocks
 from systems.loops.steps import Steps
 from systems.simulation.arguments import time_and_setpoint
 from systems.simulation.schedule import SNAP, restart_instants
 
-__all__ = ['refine', 'resolved', 'RESOLUTION']
+__all__ = ['refine', 'resolved', 'steps_suffice', 'divisions',
+           'RESOLUTION']
 
 #: Default resolution of the output grid on which margins are evaluated
 #: [s]: half the nominal current loop's time constant.
@@ -57,8 +59,7 @@ def refine(timepts, v, resolution=RESOLUTION, instants=()):
         if not (0 < resolution < math.inf):
             raise ValueError(f"resolution must be positive and finite, got "
                              f"{resolution}")
-        steps = np.maximum(1, np.ceil(np.diff(timepts) / resolution
-                                      * (1 - 1e-12)).astype(int))
+        steps = divisions(np.diff(timepts), resolution)
         fractions = np.concatenate([np.arange(n) / n for n in steps])
         start = np.repeat(timepts[:-1], steps)
         fine = np.append(start + fractions * np.repeat(np.diff(timepts),
@@ -67,6 +68,13 @@ def refine(timepts, v, resolution=RESOLUTION, instants=()):
     if given is not None:
         return fine, given.on(fine)
     return fine, np.interp(fine, timepts, v)
+
+
+def divisions(lengths, resolution):
+    """The fewest equal parts of each interval (`lengths` [s]) that make
+    none longer than `resolution` [s] (at least one each)."""
+    return np.maximum(1, np.ceil(lengths / resolution
+                                 * (1 - 1e-12)).astype(int))
 
 
 def _with_instants(grid, instants):
@@ -81,18 +89,32 @@ def _with_instants(grid, instants):
     return np.union1d(grid, instants[apart])
 
 
+def steps_suffice(loop, reports_steps):
+    """Whether a run of `loop` at its solver's steps resolves its
+    extremes: on a route that reports them (`reports_steps`), for a loop
+    none of whose blocks' kernels reads its time (`blocks.Kernel.
+    reads_time`: a pulse of a block's own, in time, moves no state the
+    solver resolves, and is seen only where an output is evaluated).
+    Sampled blocks hold their outputs between samples, where every run
+    restarts."""
+    return reports_steps and not any(
+        kernel is not None and kernel.reads_time()
+        for kernel in (blocks.declaration(block).kernel
+                       for block in blocks.leaf_blocks([loop])))
+
+
 def resolved(run, reports_steps):
     """A `systems.simulation.arguments.CheckedRun` as its route resolves
     its extremes (``resolve_extremes`` of its options).
 
-    The run itself where no resolution is asked or the route reports its
-    solver's steps (`reports_steps`); else the run on its time points
+    The run itself where no resolution is asked or its solver's steps
+    suffice (`steps_suffice`); else the run on its time points
     refined to the resolution, with the instants where it restarts
     (`refine`; `CheckedRun.on`: the same span, set-point steps and
     guard).
     """
     resolution = run.options.resolve_extremes
-    if resolution is None or reports_steps:
+    if resolution is None or steps_suffice(run.loop, reports_steps):
         return run
     instants = restart_instants(run.loop, run.timepts[0], run.timepts[-1],
                                 run.steps)

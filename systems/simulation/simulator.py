@@ -89,7 +89,9 @@ def simulate(loop, timepts, v, *, params=None, estimates=None,
         `timepts` (for margins, `systems.verify`): on the CVODE route at
         every step the solver accepts, with the signals' slopes there
         (`systems.loops.signals.slopes_of`: where the requirements find
-        the extremes between the points); on the other routes at
+        the extremes between the points); on the other routes, and for a
+        loop with a kernel that reads its time (a pulse of its own that
+        no state feels, `systems.simulation.grids.steps_suffice`), at
         `timepts` refined so that no two consecutive points are more than
         this many seconds apart, and at every instant where the run
         restarts (`systems.simulation.grids.refine`).
@@ -218,11 +220,12 @@ def batch_responses(loop, timepts, v, variants, *, estimates=None,
                     options=None, batch_size=None):
     """`simulate_batch`'s results one at a time, each made when asked for.
 
-    Everything is checked at the call, as `simulate_batch` checks it;
-    the runs are made as the iterator is read (on the numpy path a batch
-    of variants at once), so that a study measures each response and
-    lets it go: 64 responses held together cost 0.4 ms a run more, in
-    memory that is never reused.
+    Everything is checked at the call, as `simulate_batch` checks it; on
+    the compiled path each run is made as the iterator reaches it, so
+    that a study measures each response and lets it go (64 responses
+    held together cost 0.4 ms a run more, in memory that is never
+    reused); the numpy path integrates its batches together, all at the
+    call.
 
     Parameters
     ----------

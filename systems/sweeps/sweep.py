@@ -17,6 +17,7 @@ from systems.analysis.metrics import metrics
 from systems.loops.checks import validate_variants
 from systems.loops.initial import estimates_dict, takes_estimates
 from systems.simulation.arguments import CheckedRun, check_count
+from systems.simulation.grids import steps_suffice
 from systems.simulation.options import SimulationOptions
 from systems.sweeps.dispatch import (
     CHUNK,
@@ -67,7 +68,8 @@ class _Loop:
         if measure_key is None:
             self.keys = [f'{name}/{index}' for index in range(len(variants))]
             return
-        settings = {**run.settings(route.route.reports_steps),
+        settings = {**run.settings(steps_suffice(
+                        loop, route.route.reports_steps)),
                     'path': self.path,
                     'method': self.method, 'measure': measure_key}
         self.keys = run_keys(loop_fingerprint(loop), settings, variants)

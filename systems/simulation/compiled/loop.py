@@ -181,7 +181,7 @@ class KernelLoop:
         before = steps[(kinds == runtime.LEFT) & (steps[:, 0] <= times[-1])]
         instants = np.nextafter(before[:, 0], -np.inf)  # the inputs before
         left = Left(before[:, 0], *self.slopes(
-            instants, np.ascontiguousarray(before[:, 2:]), buffer))
+            instants, np.ascontiguousarray(before[:, 2:]), buffer, -1))
         k = np.flatnonzero(np.isin(times, _kinks(buffer, self.plan.nparams)))
         kinks = Left(times[k], *self.slopes(
             times[k], np.ascontiguousarray(X[k]), buffer, -1))
