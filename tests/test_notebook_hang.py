@@ -1,9 +1,9 @@
-"""A notebook with the toolbox's widgets, executed 10 times: none hangs.
+"""A notebook with the toolbox's widgets, executed 20 times: none hangs.
 
 ipykernel 7 now and then leaves a shell request unread while it sends a
 reply (ipykernel issue 1554, pull request 1529): the kernel is idle, the
 client waits, and a cell never finishes.  The test and notebooks extras
-pin ipykernel below 7; this test runs a widget notebook 10 times in a
+pin ipykernel below 7; this test runs a widget notebook 20 times in a
 row, each in a fresh kernel as `test_notebooks` runs the teaching
 notebooks, with a 30 s cell timeout (after a first run that fills the
 compiled cache where it is empty).  The kernels are read with
@@ -13,7 +13,7 @@ which cost this test up to 600 s and hid what it is here to catch.  A
 kernel that leaves a request unread still fails its cell at the timeout.
 
 The notebook run is tests/data/widget_notebook.ipynb, not a teaching
-notebook: even the cheapest of those runs too long to be run 10 times in
+notebook: even the cheapest of those runs too long to be run 20 times in
 CI (``python -m pytest tests/test_notebooks.py --durations=4`` prints
 their times).  It uses `systems.widgets` as the teaching notebooks do
 (an explorer shown by `widgets.interact`, a name check below) and moves
@@ -30,10 +30,7 @@ from .conftest import execute
 from .test_notebooks import NOTEBOOKS, sources
 
 NOTEBOOK = Path(__file__).parent / 'data' / 'widget_notebook.ipynb'
-#: Runs in a row: a kernel that hangs in one run of five is caught with
-#: probability 1 - 0.8**10 = 0.89 (20 runs, 0.99, took 142 s of one CI
-#: worker: CI stays under its 25 minutes with 10).
-RUNS, CELL_TIMEOUT = 10, 30
+RUNS, CELL_TIMEOUT = 20, 30
 #: A `systems.widgets` name as a notebook calls it.
 WIDGET_CALL = re.compile(r'\bwidgets\.(\w+)\(')
 
@@ -56,7 +53,7 @@ def test_the_widget_notebook_is_stored_without_outputs():
 
 
 @pytest.mark.slow
-def test_a_widget_notebook_finishes_ten_times_in_a_row():
+def test_a_widget_notebook_finishes_twenty_times_in_a_row():
     # A first run with the teaching notebooks' timeout compiles the
     # explorer's loops where the cache is empty (seconds, once).
     execute(NOTEBOOK)
