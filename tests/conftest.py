@@ -37,7 +37,7 @@ def pytest_collection_modifyitems(config, items):
     """The longest cases (marker slow) first, the rest in their order;
     in CI's later passes (`REPEAT_PASS`), no case that names its route.
 
-    pytest-xdist hands tests out in collection order: a long case (10
+    pytest-xdist hands tests out in collection order: a long case (20
     notebook runs, a browser, minutes of simulated time) handed out last
     keeps one worker busy while the other has nothing left to do.
     """
