@@ -42,7 +42,6 @@ from numba import carray, njit, types
 from numba.extending import intrinsic
 
 from systems.simulation.compiled import sundials as cv
-from systems.simulation.compiled.recording import LEFT, STEP, record_step
 from systems.simulation.guard import stall_code
 
 __all__ = ['HEADER', 'NOT_FINITE', 'MODE', 'PIECE', 'integrate',
@@ -201,6 +200,42 @@ def _counted(L, memory, cell, info):
     info[INFO_JACOBIANS] += cell[0]
     L[cv.CVodeGetNumLinRhsEvals](memory, cell.ctypes)
     info[INFO_RHS_CALLS] += cell[0]
+
+
+# The record of a run's accepted steps (``resolve_extremes``), in this
+# file: numba's cache of `integrate` follows this file's time stamp
+# only, not that of a file whose functions it inlines.  Each row is
+# ``[t, kind, *x]``: kind `STEP` for the end of an accepted step (or the
+# state just after an event), `LEFT` for the state just before an
+# event, at its instant.
+
+#: Kinds of the rows: a step's end (or the state just after an event),
+#: the state just before an event.
+STEP, LEFT = 0.0, 1.0
+
+
+@njit(cache=True)
+def record_step(R, recorded, t, kind, yd):
+    """`R` with the row ``[t, kind, *yd]`` at `recorded` (grown twice as
+    large where full); the caller counts the row.
+
+    Written with loops, not slices, and returning the array alone: a
+    slice assignment and a tuple returned more than doubled the time
+    numba takes to compile `runtime.integrate` cold (7.2 s against 3.1
+    s; 2.5 s without a record, ``python benchmarks/bench_simulate.py``
+    prints the compile times).
+    """
+    if recorded == R.shape[0]:
+        grown = np.empty((2 * R.shape[0], R.shape[1]))
+        for row in range(recorded):
+            for column in range(R.shape[1]):
+                grown[row, column] = R[row, column]
+        R = grown
+    R[recorded, 0] = t
+    R[recorded, 1] = kind
+    for i in range(yd.shape[0]):
+        R[recorded, i + 2] = yd[i]
+    return R
 
 
 @njit(cache=True)
