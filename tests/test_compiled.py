@@ -105,7 +105,7 @@ def test_new_values_never_recompile():
 def test_a_continuous_loop_compiles_nothing_for_samples():
     # No sampled block: the sample callback's branch is pruned, so its
     # module compiles neither `discrete` nor `signals` (a second body as
-    # large as the right-hand side's: 2.4 s of a cold compile of 9 s).
+    # large as the right-hand side's: seconds of a cold compile).
     module = compiled.compile_kernels(systems.adaptive_loop()).module
     assert module.NS == 0
     run(systems.adaptive_loop())

@@ -222,10 +222,9 @@ def batch_responses(loop, timepts, v, variants, *, estimates=None,
 
     Everything is checked at the call, as `simulate_batch` checks it; on
     the compiled path each run is made as the iterator reaches it, so
-    that a study measures each response and lets it go (64 responses
-    held together cost 0.4 ms a run more, in memory that is never
-    reused); the numpy path integrates its batches together, all at the
-    call.
+    that a study measures each response and lets it go (responses held
+    together cost time, in memory that is never reused); the numpy path
+    integrates its batches together, all at the call.
 
     Parameters
     ----------

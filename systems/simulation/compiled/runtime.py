@@ -221,9 +221,8 @@ def record_step(R, recorded, t, kind, yd):
 
     Written with loops, not slices, and returning the array alone: a
     slice assignment and a tuple returned more than doubled the time
-    numba takes to compile `runtime.integrate` cold (7.2 s against 3.1
-    s; 2.5 s without a record, ``python benchmarks/bench_simulate.py``
-    prints the compile times).
+    numba takes to compile `integrate` cold (``python
+    benchmarks/bench_simulate.py`` prints the compile times).
     """
     if recorded == R.shape[0]:
         grown = np.empty((2 * R.shape[0], R.shape[1]))
